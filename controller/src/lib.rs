@@ -1,0 +1,1 @@
+//! AttitudeController (being built).

@@ -1,0 +1,1 @@
+//! NetPocket plant (being built).
