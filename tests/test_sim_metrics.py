@@ -1,0 +1,153 @@
+"""system.md's metrics against closed forms on synthetic signals (no FMU needed)."""
+
+from __future__ import annotations
+
+import math
+import pathlib
+import sys
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))
+
+from netpocket_sim import metrics as m  # noqa: E402
+
+
+def axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Quaternions (scalar first) of rotations by ``angle`` (rad) about unit ``axis``."""
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    half = np.asarray(angle, float)[:, None] / 2
+    return np.hstack([np.cos(half), np.sin(half) * axis])
+
+
+def test_attitude_error_small_angle_and_exact_single_axis():
+    # About one body axis, 2 sign(q0) q_i = 2 sin(theta / 2): exact closed form, and ~theta.
+    theta = np.radians(np.linspace(-5, 5, 41))
+    for i in range(3):
+        axis = np.eye(3)[i]
+        e = m.attitude_error_deg(axis_angle(axis, theta))
+        np.testing.assert_allclose(e[:, i], np.degrees(2 * np.sin(theta / 2)), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(np.delete(e, i, axis=1), 0.0, atol=1e-12)
+        # small angle: within theta^3 / 24 of the angle itself
+        assert np.max(np.abs(np.radians(e[:, i]) - theta)) <= np.max(np.abs(theta)) ** 3 / 24 + 1e-15
+
+
+def test_attitude_error_sign_flip_and_reference():
+    theta = np.radians([3.0])
+    q = axis_angle([0, 1, 0], theta)
+    # -q is the same attitude: sign(q_e0) makes the error identical
+    np.testing.assert_allclose(m.attitude_error_deg(-q), m.attitude_error_deg(q), atol=1e-14)
+    # the reference itself gives zero error; a reference rotated by phi gives theta - phi
+    np.testing.assert_allclose(m.attitude_error_deg(q, q[0]), 0.0, atol=1e-12)
+    phi = np.radians(1.0)
+    ref = axis_angle([0, 1, 0], np.array([phi]))[0]
+    e = m.attitude_error_deg(q, ref)
+    assert e[0, 1] == pytest.approx(math.degrees(2 * math.sin((theta[0] - phi) / 2)), abs=1e-12)
+
+
+def test_attitude_error_rejects_bad_quaternions():
+    with pytest.raises(ValueError, match="q: not a unit quaternion at sample 1"):
+        m.attitude_error_deg(np.array([[1, 0, 0, 0], [0.5, 0, 0, 0]], float))
+    with pytest.raises(ValueError, match="q: non-finite"):
+        m.attitude_error_deg(np.array([[np.nan, 0, 0, 0]]))
+    with pytest.raises(ValueError, match="q: must have 4 columns"):
+        m.attitude_error_deg(np.zeros((3, 3)))
+
+
+def test_position_error_and_tow_profile():
+    t = np.linspace(0, 20, 2001)
+    ref = m.quintic_profile(t, 10.0, 10.0, 1.0)
+    assert ref[0] == 0 and ref[-1] == pytest.approx(1.0) and ref[1500] == pytest.approx(0.5)
+    # peak acceleration of the quintic: 10 sqrt(3) / 3 * D / T^2 = 5.7735e-2 m/s^2 (system.md: ~0.06)
+    acc = np.gradient(np.gradient(ref, t), t)
+    assert np.max(np.abs(acc)) == pytest.approx(10 * math.sqrt(3) / 3 / 100, rel=2e-3)
+    r = np.column_stack([0 * t, ref + 0.01 * np.sin(t), 0 * t])
+    e = m.position_error(r, np.column_stack([0 * t, ref, 0 * t]))
+    np.testing.assert_allclose(e[:, 1], 0.01 * np.sin(t), atol=1e-15)
+
+
+def test_jitter_amplitude_of_a_sine_is_its_amplitude():
+    t = np.linspace(0, 10, 10001)
+    e = np.column_stack([0.3 + 2e-3 * np.sin(2 * np.pi * t), -1e-3 * np.cos(4 * np.pi * t), 0 * t])
+    j = m.jitter_amplitude(t, e, 2.0, 8.0)
+    np.testing.assert_allclose(j, [2e-3, 1e-3, 0.0], rtol=1e-6, atol=1e-15)
+
+
+def test_windowed_rms_of_sine_plus_offset_and_ramp():
+    # 101 samples per period, the window spans one period (101 samples, odd): the moving mean
+    # of the sine is exactly 0, of the offset and ramp exactly themselves; RMS = A / sqrt(2).
+    period, n = 0.5, 101
+    dt = period / n
+    t = np.arange(10 * n + n - 1) * dt
+    a = 4e-3
+    e = np.column_stack([a * np.sin(2 * np.pi * t / period) + 7.0 + 0.2 * t, 0.5 * t - 1.0])
+    rms = m.windowed_rms(t, e, period)
+    assert rms[0] == pytest.approx(a / math.sqrt(2), rel=1e-9)
+    assert rms[1] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_windowed_rms_rejects_bad_windows():
+    t = np.linspace(0, 1, 11)
+    e = np.zeros((11, 3))
+    with pytest.raises(ValueError, match="window: must be a positive"):
+        m.windowed_rms(t, e, -1.0)
+    with pytest.raises(ValueError, match="longer than"):
+        m.windowed_rms(t, e, 5.0)
+    with pytest.raises(ValueError, match="uniform"):
+        m.windowed_rms(np.array([0, 0.1, 0.3, 0.4, 0.5]), np.zeros(5), 0.2)
+    with pytest.raises(ValueError, match="t: must be strictly increasing"):
+        m.jitter_amplitude(np.array([0.0, 0.0, 1.0]), np.zeros(3))
+
+
+def test_impact_excursion_of_a_damped_step():
+    # after contact at t_c the error follows d (1 - exp(-(t - t_c) / tau)) + tiny noise-free
+    # wiggle; its excursion over a window W is d (1 - exp(-W / tau)) (monotone rise).
+    t = np.linspace(0, 20, 20001)
+    contact = (t >= 9.2).astype(float) * 35.0  # contact.force_norm, N
+    tc = m.first_contact_time(t, contact)
+    assert tc == pytest.approx(9.2, abs=1e-9)
+    d, tau, w = 3e-3, 0.7, 2.0
+    e = np.where(t >= tc, d * (1 - np.exp(-(t - tc) / tau)), 0.0) + 1e-3
+    ex = m.impact_excursion(t, np.column_stack([e, -2 * e]), tc, w)
+    np.testing.assert_allclose(ex, [d * (1 - math.exp(-w / tau)), 2 * d * (1 - math.exp(-w / tau))], rtol=1e-12)
+    assert m.first_contact_time(t, 0 * t) is None
+
+
+def test_peak_and_force_stats_closed_forms():
+    t = np.linspace(0, 20, 4001)
+    e = np.column_stack([np.sin(t), -3 * np.exp(-t), 0 * t])
+    np.testing.assert_allclose(m.peak(e), [1.0, 3.0, 0.0], atol=1e-6)
+    # force |F| = 50 (1 + sin(2 pi t)) on [10, 20]: mean 50, max 100, RMS 50 sqrt(3/2)
+    f = 50 * (1 + np.sin(2 * np.pi * t))
+    vec = np.column_stack([f * 0.6, f * 0.8, 0 * t])  # same magnitude as a vector
+    for force in (f, vec):
+        s = m.force_stats(t, force, 10.0, 20.0)
+        assert s.max == pytest.approx(100.0, rel=1e-6)
+        assert s.mean == pytest.approx(50.0, rel=1e-3)
+        assert s.rms == pytest.approx(50 * math.sqrt(1.5), rel=1e-3)
+        assert s.samples == 2001
+    with pytest.raises(ValueError, match="window: no sample"):
+        m.force_stats(t, f, 30.0, 40.0)
+
+
+def test_quaternion_product_against_rotation_composition():
+    rng = np.random.default_rng(7)
+    a = rng.normal(size=(5, 4))
+    a /= np.linalg.norm(a, axis=1, keepdims=True)
+    b = rng.normal(size=(5, 4))
+    b /= np.linalg.norm(b, axis=1, keepdims=True)
+
+    def rot(q):
+        q0, q1, q2, q3 = q
+        return np.array(
+            [
+                [1 - 2 * (q2**2 + q3**2), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)],
+                [2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1**2 + q3**2), 2 * (q2 * q3 - q0 * q1)],
+                [2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1**2 + q2**2)],
+            ]
+        )
+
+    ab = m.quat_multiply(a, b)
+    for k in range(5):
+        np.testing.assert_allclose(rot(ab[k]), rot(a[k]) @ rot(b[k]), atol=1e-12)

@@ -1,0 +1,323 @@
+"""Fixed-step co-simulation master for the NetPocket plant and the AttitudeController.
+
+Scheme (default ``"gauss-seidel"``, controller first), one communication step [t_k, t_k + h]:
+
+1. read the plant outputs y(t_k) (sc.q, sc.w, sc.r, sc.v, contact.torque_est, ...);
+2. set them as controller inputs, ``doStep(t_k, h)`` the controller, read its outputs u_k;
+3. set u_k as plant inputs (held constant over the step: zero-order hold), ``doStep(t_k, h)``
+   the plant;
+4. record the row at t_k + h: the plant outputs y(t_{k+1}) and the controller outputs u_k
+   (the torque/force applied during the step that ends there).
+
+For a feedthrough law (the PD placeholder) u_k = f(y(t_k)): the classic sampled-data loop.
+``scheme="jacobi"`` steps both FMUs in parallel on the values exchanged at t_k (the plant
+gets the controller outputs read after the previous step) and exchanges after both steps:
+one extra step of delay in the loop, but both FMUs could step concurrently.
+
+Initialisation: both FMUs are instantiated, set up (start/stop time), given their parameters
+(while Instantiated, as fmpy does), the plant is initialised, its outputs are set as the
+controller's inputs inside the controller's initialisation mode, then the controller's
+outputs are set as the plant's inputs. Row 0 of the record is t_0.
+
+fmi2Discard from a doStep ends the run at ``fmi2LastSuccessfulTime`` (when the FMU reports
+it, else t_k): a fixed-step master has no smaller step to retry, so the result carries
+``status="discarded"`` and the reason. fmi2Error/fmi2Fatal raise :class:`SimulationError`
+with the FMU's last log messages. Both instances are always terminated (when legal) and
+freed, also on exceptions.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import fmi2Discard, fmi2LastSuccessfulTime
+
+from .component import Component, SimulationError
+from .interface import FmuInterface, Scalar
+from .wiring import CONTROLLER, PLANT, Wiring, system_wiring
+
+SCHEMES = ("gauss-seidel", "jacobi")
+
+
+@dataclass(frozen=True)
+class MasterOptions:
+    """Options of one co-simulation run.
+
+    Attributes:
+        stop_time: end of the run, s (> start_time).
+        step_size: communication step h, s (> 0). The last step is shortened to land on
+            stop_time exactly if (stop - start) / h is not an integer.
+        start_time: start of the run, s.
+        plant_parameters: plant parameter name -> value (must be declared; see
+            :mod:`netpocket_sim.scenarios` for the tolerant layer).
+        controller_parameters: controller parameter name -> value.
+        record: names to record (outputs of either FMU, plant names first); None records
+            every output of both.
+        scheme: "gauss-seidel" (default) or "jacobi", see the module doc.
+        logging_on: pass loggingOn to fmi2Instantiate (debug logging of the FMUs).
+    """
+
+    stop_time: float
+    step_size: float
+    start_time: float = 0.0
+    plant_parameters: Mapping[str, Scalar] = field(default_factory=dict)
+    controller_parameters: Mapping[str, Scalar] = field(default_factory=dict)
+    record: Sequence[str] | None = None
+    scheme: str = "gauss-seidel"
+    logging_on: bool = False
+
+    def validate(self) -> None:
+        """Raise ValueError naming the offending option."""
+        for name in ("stop_time", "step_size", "start_time"):
+            x = getattr(self, name)
+            if not isinstance(x, (int, float)) or not math.isfinite(x):
+                raise ValueError(f"{name}: must be a finite number, got {x!r}")
+        if self.step_size <= 0.0:
+            raise ValueError(f"step_size: must be > 0 s, got {self.step_size}")
+        if self.stop_time <= self.start_time:
+            raise ValueError(
+                f"stop_time: must exceed start_time ({self.start_time} s), got {self.stop_time}"
+            )
+        if self.scheme not in SCHEMES:
+            raise ValueError(f"scheme: must be one of {SCHEMES}, got {self.scheme!r}")
+        n = (self.stop_time - self.start_time) / self.step_size
+        if n > 50_000_000:
+            raise ValueError(f"step_size: {self.step_size} s gives {n:.3g} steps; too many")
+
+
+@dataclass
+class SimulationResult:
+    """What a run produced.
+
+    Attributes:
+        data: structured array, field ``time`` (s) then one field per recorded variable
+            (float64 for Real, int32 for Integer, bool for Boolean), one row per communication
+            point actually reached.
+        status: "completed" or "discarded".
+        last_time: the last time reached, s.
+        message: the reason of a discard ("" otherwise).
+        unwired: connections of system.md one FMU lacks (see :class:`~.wiring.Wiring`).
+        logs: component name -> the FMU's log messages.
+        plant: the plant's interface; controller: the controller's.
+    """
+
+    data: np.ndarray
+    status: str
+    last_time: float
+    message: str
+    unwired: tuple[str, ...]
+    logs: dict[str, list[str]]
+    plant: FmuInterface
+    controller: FmuInterface
+
+    def column(self, name: str) -> np.ndarray:
+        """One recorded column; KeyError naming the variable if it was not recorded."""
+        if name not in (self.data.dtype.names or ()):
+            raise KeyError(f"{name}: not recorded in this result")
+        return self.data[name]
+
+    def vector(self, base: str) -> np.ndarray:
+        """Columns ``base[1]``, ``base[2]``, ... stacked as an (N, n) float array."""
+        names = [n for n in (self.data.dtype.names or ()) if n.startswith(base + "[")]
+        names.sort(key=lambda s: int(s[len(base) + 1 : -1]) if s[len(base) + 1 : -1].isdigit() else 0)
+        if not names:
+            raise KeyError(f"{base}: no element {base}[i] recorded in this result")
+        return np.column_stack([self.data[n].astype(float) for n in names])
+
+    def has(self, name: str) -> bool:
+        """True if ``name`` (a column, or a vector base name) was recorded."""
+        names = self.data.dtype.names or ()
+        return name in names or any(n.startswith(name + "[") for n in names)
+
+
+def _dtype_of(iface: FmuInterface, name: str) -> type:
+    t = iface.variables[name].type
+    if t == "Real":
+        return np.float64
+    if t in ("Integer", "Enumeration"):
+        return np.int32
+    return np.bool_
+
+
+def _record_plan(
+    plant: FmuInterface, controller: FmuInterface, record: Sequence[str] | None
+) -> tuple[list[str], list[str], list[tuple[str, type]]]:
+    """Which outputs of each FMU to record, and the dtype of a row."""
+    p_out, c_out = plant.outputs, controller.outputs
+    if record is None:
+        p_rec, c_rec = list(p_out), [n for n in c_out if n not in p_out]
+    else:
+        p_rec, c_rec = [], []
+        for n in record:
+            if n in p_out:
+                p_rec.append(n)
+            elif n in c_out:
+                c_rec.append(n)
+            else:
+                raise ValueError(
+                    f"record: {n} is an output of neither {plant.model_name} nor "
+                    f"{controller.model_name}"
+                )
+    dtype: list[tuple[str, type]] = [("time", np.float64)]
+    dtype += [(n, _dtype_of(plant, n)) for n in p_rec]
+    dtype += [(n, _dtype_of(controller, n)) for n in c_rec]
+    return p_rec, c_rec, dtype
+
+
+def communication_points(start: float, stop: float, step: float) -> np.ndarray:
+    """t_0 = start, t_k = start + k h (no accumulated rounding), the last one = stop exactly."""
+    n = math.ceil((stop - start) / step - 1e-9)
+    t = start + step * np.arange(n + 1, dtype=float)
+    t[-1] = stop
+    return t
+
+
+def simulate(
+    plant_fmu: str | Path,
+    controller_fmu: str | Path,
+    options: MasterOptions,
+) -> SimulationResult:
+    """Run the closed loop of system.md from ``options.start_time`` to ``options.stop_time``.
+
+    Args:
+        plant_fmu: NetPocket.fmu (or its extracted folder).
+        controller_fmu: AttitudeController.fmu (or its extracted folder).
+        options: see :class:`MasterOptions`.
+
+    Raises:
+        ValueError: a bad option or parameter (naming it).
+        SimulationError: an FMU failed (fmi2Error/fmi2Fatal) or could not be instantiated.
+    """
+    options.validate()
+    plant = FmuInterface.read(plant_fmu)
+    controller = FmuInterface.read(controller_fmu)
+    plant.check_settable(options.plant_parameters)
+    controller.check_settable(options.controller_parameters)
+    wiring = system_wiring(plant, controller)
+    p_rec, c_rec, dtype = _record_plan(plant, controller, options.record)
+    times = communication_points(options.start_time, options.stop_time, options.step_size)
+    data = np.zeros(len(times), dtype=dtype)
+
+    p = Component(plant, PLANT, options.logging_on)
+    c = Component(controller, CONTROLLER, options.logging_on)
+    try:
+        with p, c:
+            status, last, message, rows = _run(p, c, wiring, options, times, p_rec, c_rec, data)
+    except (_Discarded, FMICallException) as exc:
+        raise SimulationError(
+            f"{exc} (outside a communication step)\n{PLANT} log:\n{p.log.tail()}\n"
+            f"{CONTROLLER} log:\n{c.log.tail()}"
+        ) from exc
+    return SimulationResult(
+        data=data[:rows],
+        status=status,
+        last_time=last,
+        message=message,
+        unwired=wiring.unwired,
+        logs={PLANT: list(p.log.messages), CONTROLLER: list(c.log.messages)},
+        plant=plant,
+        controller=controller,
+    )
+
+
+def _call(comp: Component, what: str, t: float, fn, *args) -> None:  # noqa: ANN001
+    """Call an fmi2 function; on error mark the component failed and raise SimulationError."""
+    try:
+        fn(*args)
+    except FMICallException as exc:
+        if exc.status != fmi2Discard:
+            comp.failed = True
+            raise SimulationError(
+                f"{comp.name}: {what} at t = {t:.9g} s: {exc}\nlast log messages:\n"
+                f"{comp.log.tail()}"
+            ) from exc
+        raise _Discarded(comp, what) from exc
+
+
+class _Discarded(Exception):
+    """A call of ``component`` returned fmi2Discard."""
+
+    def __init__(self, component: Component, what: str) -> None:
+        super().__init__(f"{component.name}: {what} returned fmi2Discard")
+        self.component = component
+
+
+def _run(
+    p: Component,
+    c: Component,
+    wiring: Wiring,
+    options: MasterOptions,
+    times: np.ndarray,
+    p_rec: list[str],
+    c_rec: list[str],
+    data: np.ndarray,
+) -> tuple[str, float, str, int]:
+    """The initialisation and the stepping loop; returns (status, last time, message, rows)."""
+    t0, t_end = float(times[0]), float(times[-1])
+    p2c = [(x.start, x.end) for x in wiring.plant_to_controller]
+    c2p = [(x.start, x.end) for x in wiring.controller_to_plant]
+    p_read = list(dict.fromkeys(p_rec + [a for a, _ in p2c]))
+    c_read = list(dict.fromkeys(c_rec + [a for a, _ in c2p]))
+    assert p.fmu is not None and c.fmu is not None
+
+    for comp, params in ((p, options.plant_parameters), (c, options.controller_parameters)):
+        _call(comp, "fmi2SetupExperiment", t0, comp.fmu.setupExperiment, None, t0, t_end)
+        if params:
+            _call(comp, "setting parameters", t0, comp.set_values, params)
+        _call(comp, "fmi2EnterInitializationMode", t0, comp.fmu.enterInitializationMode)
+        if comp is c:
+            y = p.get_values(p_read)
+            _call(c, "setting inputs", t0, c.set_values, {b: y[a] for a, b in p2c})
+        _call(comp, "fmi2ExitInitializationMode", t0, comp.fmu.exitInitializationMode)
+        comp.mark_initialized()
+
+    y = p.get_values(p_read)
+    u = c.get_values(c_read)
+    _call(p, "setting inputs", t0, p.set_values, {b: u[a] for a, b in c2p})
+
+    def store(k: int, t: float) -> None:
+        row = data[k]
+        row["time"] = t
+        for n in p_rec:
+            row[n] = y[n]
+        for n in c_rec:
+            row[n] = u[n]
+
+    store(0, t0)
+    jacobi = options.scheme == "jacobi"
+    for k in range(len(times) - 1):
+        t, h = float(times[k]), float(times[k + 1] - times[k])
+        try:
+            _call(c, "setting inputs", t, c.set_values, {b: y[a] for a, b in p2c})
+            _call(c, "fmi2DoStep", t, c.fmu.doStep, t, h)
+            u_next = c.get_values(c_read)
+            if not jacobi:
+                u = u_next
+                _call(p, "setting inputs", t, p.set_values, {b: u[a] for a, b in c2p})
+            _call(p, "fmi2DoStep", t, p.fmu.doStep, t, h)
+        except _Discarded as exc:
+            comp = exc.component
+            last = t
+            try:
+                last = float(comp.fmu.getRealStatus(fmi2LastSuccessfulTime))
+            except Exception as exc2:  # noqa: BLE001 - optional in FMI 2.0
+                comp.log.messages.append(f"[master] fmi2GetRealStatus failed: {exc2}")
+            y = p.get_values(p_read)
+            store(k + 1, last)
+            msg = (
+                f"{comp.name} discarded the step from t = {t:.9g} s (h = {h:.3g} s); "
+                f"fmi2LastSuccessfulTime = {last:.9g} s; last log messages:\n{comp.log.tail()}"
+            )
+            return "discarded", last, msg, k + 2
+        y = p.get_values(p_read)
+        if jacobi:
+            u = u_next
+            _call(p, "setting inputs", t, p.set_values, {b: u[a] for a, b in c2p})
+        store(k + 1, float(times[k + 1]))
+    return "completed", t_end, "", len(times)
+
