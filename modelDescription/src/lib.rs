@@ -1,1 +1,35 @@
-//! FMI 2.0 layer (being built).
+//! The FMI 2.0 layer shared by the NetPocket FMUs.
+//!
+//! - [`variable`], [`units`], [`description`]: typed declarations of an FMU's variables, unit
+//!   and type definitions, log categories, default experiment, capability flags, validated by
+//!   [`DescriptionBuilder::build`] against the FMI 2.0 rules.
+//! - [`xml`]: `modelDescription.xml` written and read back with quick-xml; [`guid`]: the guid
+//!   derived from the description's content.
+//! - [`model`]: the [`Model`] trait a model author implements; [`export_fmi2!`] exports every
+//!   FMI 2.0 function (common, co-simulation, model exchange) over it as C symbols.
+//! - [`instance`] (state machine, checks, FMU state), [`machine`] (call-sequence states),
+//!   [`logger`], [`resource`], [`fmu_state`], [`state_io`], [`ffi`] (the generic C ABI).
+//!
+//! See `modelDescription/README.md` for how to write a model.
+
+pub mod description;
+pub mod guid;
+pub mod model;
+pub mod state_io;
+pub mod units;
+pub mod variable;
+pub mod xml;
+
+pub use description::{
+    CoSimulationCaps, DescriptionBuilder, DescriptionError, ModelDescription, ModelExchangeCaps,
+    ModelStructure, Unknown, GENERATION_TOOL,
+};
+pub use model::{
+    EventUpdate, FmuKind, InstantiateContext, IntegratorStepAction, Model, StepOutcome,
+};
+pub use state_io::{StateError, StateReader, StateWriter};
+pub use units::{BaseUnit, DefaultExperiment, LogCategory, SimpleType, Unit};
+pub use variable::{
+    Causality, Initial, IntegerAttributes, RealAttributes, ScalarVariable, TypedAttributes,
+    ValueReference, VarType, Variability,
+};
