@@ -181,6 +181,7 @@ def simulate(
     plant_fmu: str | Path,
     controller_fmu: str | Path,
     options: MasterOptions,
+    wiring: Wiring | None = None,
 ) -> SimulationResult:
     """Run the closed loop of system.md from ``options.start_time`` to ``options.stop_time``.
 
@@ -188,6 +189,7 @@ def simulate(
         plant_fmu: NetPocket.fmu (or its extracted folder).
         controller_fmu: AttitudeController.fmu (or its extracted folder).
         options: see :class:`MasterOptions`.
+        wiring: the connections; system.md's (:func:`~.wiring.system_wiring`) if None.
 
     Raises:
         ValueError: a bad option or parameter (naming it).
@@ -198,7 +200,8 @@ def simulate(
     controller = FmuInterface.read(controller_fmu)
     plant.check_settable(options.plant_parameters)
     controller.check_settable(options.controller_parameters)
-    wiring = system_wiring(plant, controller)
+    if wiring is None:
+        wiring = system_wiring(plant, controller)
     p_rec, c_rec, dtype = _record_plan(plant, controller, options.record)
     times = communication_points(options.start_time, options.stop_time, options.step_size)
     data = np.zeros(len(times), dtype=dtype)

@@ -1,0 +1,61 @@
+"""One capture run of a scenario, end to end: resolve the scenario against the FMUs, run the
+master, compute the metrics (the pipeline shared by the CLI and the sweeps)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+from .interface import FmuInterface
+from .master import MasterOptions, SimulationResult, simulate
+from .report import TowReference, Windows, run_metrics, tow_reference_for
+from .scenarios import Resolved, Scenario, resolve
+
+
+@dataclass
+class CaptureRun:
+    """A finished run: the result, its metrics, what of the scenario was applied, and the
+    position reference used (None: the origin)."""
+
+    scenario: Scenario
+    result: SimulationResult
+    metrics: dict[str, float]
+    resolved: Resolved
+    reference: TowReference | None
+
+
+def run_capture(
+    plant_fmu: str | Path,
+    controller_fmu: str | Path,
+    scenario: Scenario,
+    *,
+    stop_time: float | None = None,
+    step_size: float | None = None,
+    record: Sequence[str] | None = None,
+    scheme: str = "gauss-seidel",
+    windows: Windows = Windows(),
+) -> CaptureRun:
+    """Run ``scenario`` on the two FMUs and compute system.md's metrics.
+
+    Args:
+        stop_time, step_size: s; override the scenario's (which override the plant's defaults).
+        record: outputs to record (None: all).
+        scheme: the master's coupling scheme.
+    """
+    plant = FmuInterface.read(plant_fmu)
+    controller = FmuInterface.read(controller_fmu)
+    resolved = resolve(scenario, plant, controller)
+    stop, step = scenario.times(plant)
+    options = MasterOptions(
+        stop_time=stop if stop_time is None else stop_time,
+        step_size=step if step_size is None else step_size,
+        plant_parameters=resolved.plant,
+        controller_parameters=resolved.controller,
+        record=record,
+        scheme=scheme,
+    )
+    result = simulate(plant_fmu, controller_fmu, options)
+    reference = tow_reference_for(controller, resolved.controller)
+    values = run_metrics(result.data, windows, r_ref=reference)
+    return CaptureRun(scenario, result, values, resolved, reference)

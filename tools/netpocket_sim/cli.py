@@ -1,0 +1,200 @@
+"""Command line: ``python -m netpocket_sim {capture,sweep,ssp,scenarios} ...``.
+
+- ``capture --scenario escape --out out/``: run a scenario end to end; writes
+  ``out/<scenario>.csv`` (every recorded output), ``out/<scenario>_*.png`` (figures),
+  ``out/metrics.md`` (the metrics table) and prints the table.
+- ``sweep --scenario escape --grid NetPocket.target.v0[2]=-0.005,-0.01 --out out/``: a
+  parameter sweep (``--executor serial|local|dask``, ``--address local|tcp://...``); writes
+  ``out/sweep_<scenario>.csv``.
+- ``ssp --scenario escape --out out/ [--run]``: writes ``out/<scenario>.ssp`` and, with
+  ``--run``, runs it with this package's master and with fmpy's SSP runner.
+- ``scenarios``: list the built-in scenarios.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from .component import SimulationError
+from .wiring import CONTROLLER, PLANT
+
+
+def _fmus(fmu_dir: str) -> tuple[Path, Path]:
+    d = Path(fmu_dir)
+    p, c = d / f"{PLANT}.fmu", d / f"{CONTROLLER}.fmu"
+    for f in (p, c):
+        if not f.is_file():
+            raise FileNotFoundError(f"--fmu-dir: {f} is missing (build them: cargo run -p netpocket-tools --release --bin pack)")
+    return p, c
+
+
+def write_data_csv(data: np.ndarray, path: Path) -> Path:
+    """Write a recorded run as CSV (header: the column names; floats with 17 digits)."""
+    names = list(data.dtype.names or ())
+    cols = [data[n].astype(float) if data[n].dtype != np.bool_ else data[n].astype(int) for n in names]
+    table = np.column_stack(cols) if cols else np.zeros((0, 0))
+    np.savetxt(path, table, delimiter=",", header=",".join(names), comments="", fmt="%.17g")
+    return path
+
+
+def _parse_value(text: str) -> float | int | bool:
+    low = text.strip().lower()
+    if low in ("true", "false"):
+        return low == "true"
+    try:
+        return int(text)
+    except ValueError:
+        return float(text)
+
+
+def _cmd_capture(a: argparse.Namespace) -> int:
+    from .capture import run_capture
+    from .plots import plot_run
+    from .report import metrics_markdown
+    from .scenarios import load_scenario
+
+    plant, ctl = _fmus(a.fmu_dir)
+    scenario = load_scenario(a.scenario)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        run = run_capture(plant, ctl, scenario, stop_time=a.stop_time, step_size=a.step_size, scheme=a.scheme)
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
+    for u in run.result.unwired:
+        print(f"note: {u}", file=sys.stderr)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_data_csv(run.result.data, out / f"{scenario.name}.csv")
+    figures = plot_run(run.result.data, out, scenario.name, run.reference)
+    title = f"{scenario.name}: {scenario.description}"
+    table = metrics_markdown(run.metrics, title)
+    status = f"\nrun status: {run.result.status} at t = {run.result.last_time:.6g} s\n"
+    if run.result.message:
+        status += f"\n{run.result.message}\n"
+    if run.resolved.missing:
+        status += f"\nnot applied (not declared by the FMUs): {', '.join(run.resolved.missing)}\n"
+    if scenario.expected:
+        status += "\npaper's bounds: " + ", ".join(f"{k} = {v:g}" for k, v in scenario.expected.items()) + "\n"
+    (out / "metrics.md").write_text(table + status)
+    print(table + status)
+    print(f"wrote {out / (scenario.name + '.csv')}, {out / 'metrics.md'}, {len(figures)} figures")
+    return 0 if run.result.status == "completed" else 3
+
+
+def _cmd_sweep(a: argparse.Namespace) -> int:
+    from .scenarios import load_scenario
+    from .sweep import SweepDefinition, grid, load_sweep, run_sweep, write_csv
+
+    plant, ctl = _fmus(a.fmu_dir)
+    scenario = load_scenario(a.scenario)
+    if a.sweep_file:
+        defn = load_sweep(a.sweep_file, scenario)
+    else:
+        if not a.grid:
+            raise ValueError("sweep: give --sweep-file or at least one --grid COMPONENT.NAME=v1,v2,...")
+        axes: dict[str, dict[str, list]] = {"plant": {}, "controller": {}}
+        for item in a.grid:
+            name, _, values = item.partition("=")
+            comp, _, var = name.partition(".")
+            key = {PLANT: "plant", CONTROLLER: "controller"}.get(comp)
+            if key is None or not var or not values:
+                raise ValueError(f"--grid {item!r}: expected {PLANT}.<name>=v1,v2 or {CONTROLLER}.<name>=v1,v2")
+            axes[key][var] = [_parse_value(v) for v in values.split(",")]
+        defn = SweepDefinition(scenario, grid(axes["plant"], axes["controller"]))
+    if a.stop_time is not None or a.step_size is not None:
+        defn = SweepDefinition(defn.scenario, defn.runs, a.stop_time or defn.stop_time, a.step_size or defn.step_size)
+    rows = run_sweep(defn, plant, ctl, executor=a.executor, address=a.address, workers=a.workers)
+    path = write_csv(rows, Path(a.out) / f"sweep_{scenario.name}.csv")
+    failed = sum(r["status"] == "failed" for r in rows)
+    print(f"{len(rows)} runs, {failed} failed; wrote {path}")
+    return 0 if failed == 0 else 3
+
+
+def _cmd_ssp(a: argparse.Namespace) -> int:
+    from .interface import FmuInterface
+    from .scenarios import load_scenario, resolve
+    from .ssp import run_ssp, run_with_fmpy, write_ssp
+
+    plant, ctl = _fmus(a.fmu_dir)
+    scenario = load_scenario(a.scenario)
+    pi, ci = FmuInterface.read(plant), FmuInterface.read(ctl)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = resolve(scenario, pi, ci)
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
+    stop, step = scenario.times(pi)
+    stop = a.stop_time or stop
+    step = a.step_size or step
+    path = write_ssp(Path(a.out) / f"{scenario.name}.ssp", plant, ctl, res.plant, res.controller, scenario.name, stop)
+    print(f"wrote {path} (validated against the SSP 1.0 schema)")
+    if a.run:
+        r = run_ssp(path, step, stop)
+        print(f"this package's master: {r.status} at t = {r.last_time:.6g} s, {len(r.data)} rows")
+        try:
+            d = run_with_fmpy(path, step, stop)
+            print(f"fmpy.ssp simulate_ssp: {len(d)} rows")
+        except Exception as exc:  # noqa: BLE001 - report why fmpy's runner fails
+            print(f"fmpy.ssp simulate_ssp failed: {type(exc).__name__}: {exc}")
+    return 0
+
+
+def _cmd_scenarios(a: argparse.Namespace) -> int:
+    from .scenarios import list_scenarios, load_scenario
+
+    for name in list_scenarios():
+        s = load_scenario(name)
+        print(f"{name:12s} {s.description}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (one sub-command per job)."""
+    ap = argparse.ArgumentParser(prog="python -m netpocket_sim", description=__doc__.split("\n")[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    def common(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--scenario", default="escape", help="built-in name or a .toml/.json file (default escape)")
+        p.add_argument("--fmu-dir", default="dist", help="folder with NetPocket.fmu and AttitudeController.fmu")
+        p.add_argument("--out", default="out", help="output folder (default out)")
+        p.add_argument("--stop-time", type=float, default=None, help="s (default: the scenario's)")
+        p.add_argument("--step-size", type=float, default=None, help="communication step, s")
+
+    p = sub.add_parser("capture", help="run a scenario end to end")
+    common(p)
+    p.add_argument("--scheme", default="gauss-seidel", choices=["gauss-seidel", "jacobi"])
+    p.set_defaults(func=_cmd_capture)
+    p = sub.add_parser("sweep", help="parameter sweep of a scenario")
+    common(p)
+    p.add_argument("--grid", action="append", default=[], help="COMPONENT.NAME=v1,v2,... (repeatable)")
+    p.add_argument("--sweep-file", default=None, help="a .toml/.json sweep file (grid or runs)")
+    p.add_argument("--executor", default="local", choices=["serial", "local", "dask"])
+    p.add_argument("--address", default=None, help='dask scheduler address, or "local"')
+    p.add_argument("--workers", type=int, default=2)
+    p.set_defaults(func=_cmd_sweep)
+    p = sub.add_parser("ssp", help="write (and optionally run) the SSP file of a scenario")
+    common(p)
+    p.add_argument("--run", action="store_true", help="also run it (this master and fmpy's runner)")
+    p.set_defaults(func=_cmd_ssp)
+    p = sub.add_parser("scenarios", help="list the built-in scenarios")
+    p.set_defaults(func=_cmd_scenarios)
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit code (2 bad input, 3 a run failed or was discarded)."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except (ValueError, FileNotFoundError, KeyError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except SimulationError as exc:
+        print(f"simulation failed: {exc}", file=sys.stderr)
+        return 3

@@ -1,0 +1,187 @@
+"""The metrics of one recorded run, as a flat table (for CSV rows and a Markdown report).
+
+Windows (system.md): the capture phase is [t_0, t_tow) and the tow [t_tow, t_end] (from the
+plant's ``phase`` output when recorded, else ``t_tow`` = 10 s); jitter, windowed RMS and tow
+force statistics are taken over the tow (or, for runs that end before it, over the second half
+of the run); the impact excursion over ``impact_window`` s after the first contact.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Mapping
+
+import numpy as np
+
+from . import metrics as m
+from .interface import FmuInterface, Scalar
+
+AXES = ("x", "y", "z")
+
+
+@dataclass(frozen=True)
+class Windows:
+    """Metric windows, s.
+
+    Attributes:
+        t_tow: start of the tow when the plant does not output ``phase`` (system.md: 10 s).
+        impact_window: length of the impact-excursion window after the first contact.
+        rms_window: length of the moving mean of the windowed RMS.
+    """
+
+    t_tow: float = 10.0
+    impact_window: float = 2.0
+    rms_window: float = 1.0
+
+
+@dataclass(frozen=True)
+class TowReference:
+    """The spacecraft's position reference: ``distance`` m along body axis ``axis`` (0, 1, 2)
+    with the quintic profile from ``t_start`` over ``duration`` s (system.md, Towing)."""
+
+    t_start: float = 10.0
+    duration: float = 10.0
+    distance: float = 1.0
+    axis: int = 1
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        """r_ref(t), (N, 3) m."""
+        r = np.zeros((len(t), 3))
+        r[:, self.axis] = m.quintic_profile(t, self.t_start, self.duration, self.distance)
+        return r
+
+
+def tow_reference_for(controller: FmuInterface, parameters: Mapping[str, Scalar]) -> TowReference | None:
+    """The tow reference the controller follows, if it declares one.
+
+    A controller that declares no parameter whose name starts with ``tow`` (the PD placeholder)
+    holds the origin: None. Otherwise the values of ``tow.t_start``, ``tow.duration``,
+    ``tow.distance`` (set in ``parameters``, else the FMU's start values, else system.md's
+    10 s, 10 s, 1 m) are used.
+    """
+    names = [n for n in controller.parameters if n.startswith("tow")]
+    if not names:
+        return None
+
+    def value(name: str, default: float) -> float:
+        if name in parameters:
+            return float(parameters[name])
+        if controller.has(name) and controller.variables[name].start is not None:
+            return float(controller.start_value(name))
+        return default
+
+    return TowReference(
+        t_start=value("tow.t_start", 10.0),
+        duration=value("tow.duration", 10.0),
+        distance=value("tow.distance", 1.0),
+    )
+
+
+def _vector(data: np.ndarray, base: str) -> np.ndarray | None:
+    names = [n for n in data.dtype.names or () if n.startswith(base + "[")]
+    if not names:
+        return None
+    names.sort(key=lambda s: int(s[len(base) + 1 : -1]))
+    return np.column_stack([data[n].astype(float) for n in names])
+
+
+def run_metrics(
+    data: np.ndarray,
+    windows: Windows = Windows(),
+    q_ref: np.ndarray | None = None,
+    r_ref: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> dict[str, float]:
+    """system.md's metrics of a recorded run (a :class:`~.master.SimulationResult`'s data).
+
+    Keys: ``<metric>.<axis>`` for per-axis metrics, e.g. ``att_jitter_deg.y``,
+    ``pos_rms_m.z``; scalars ``first_contact_s``, ``tow_force_max_N``, ``tow_force_mean_N``,
+    ``tow_force_rms_N``, ``t_end_s``. Metrics whose signals were not recorded are absent; the
+    impact excursion is NaN-free: absent when no contact happened.
+    """
+    t = data["time"].astype(float)
+    out: dict[str, float] = {"t_end_s": float(t[-1])}
+    if t.size < 3:
+        raise ValueError(f"data: {t.size} samples; metrics need at least 3")
+    phase = data["phase"] if "phase" in (data.dtype.names or ()) else None
+    if phase is not None and np.any(phase >= 1):
+        t_tow = float(t[np.flatnonzero(phase >= 1)[0]])
+    else:
+        t_tow = windows.t_tow
+    if t_tow >= t[-1] - 2 * (t[1] - t[0]):
+        t_tow = float(t[0] + 0.5 * (t[-1] - t[0]))  # short run: second half
+    span = t[-1] - t_tow
+    rms_window = min(windows.rms_window, 0.5 * span)
+
+    contact = None
+    for name in ("contact.force_norm", "contact.points"):
+        if name in (data.dtype.names or ()):
+            contact = data[name].astype(float)
+            break
+    t_c = None if contact is None else m.first_contact_time(t, contact)
+    if t_c is not None:
+        out["first_contact_s"] = t_c
+
+    errors: dict[str, np.ndarray] = {}
+    q = _vector(data, "sc.q")
+    if q is not None:
+        errors["att"] = m.attitude_error_deg(q, q_ref)
+    r = _vector(data, "sc.r")
+    if r is not None:
+        errors["pos"] = m.position_error(r, None if r_ref is None else r_ref(t))
+    units = {"att": "deg", "pos": "m"}
+    for key, e in errors.items():
+        u = units[key]
+        per_axis = {
+            f"{key}_peak_{u}": m.peak(e),
+            f"{key}_jitter_{u}": m.jitter_amplitude(t, e, t_tow, None),
+            f"{key}_rms_{u}": m.windowed_rms(t, e, rms_window, t_tow, None),
+        }
+        if t_c is not None and t_c < t[-1]:
+            w = min(windows.impact_window, float(t[-1] - t_c))
+            if w > 0:
+                per_axis[f"{key}_impact_{u}"] = m.impact_excursion(t, e, t_c, w)
+        for name, values in per_axis.items():
+            for axis, v in zip(AXES, values):
+                out[f"{name}.{axis}"] = float(v)
+
+    force = None
+    if "contact.force_norm" in (data.dtype.names or ()):
+        force = data["contact.force_norm"].astype(float)
+    elif _vector(data, "contact.force") is not None:
+        force = _vector(data, "contact.force")
+    if force is not None:
+        s = m.force_stats(t, force, t_tow, None)
+        out.update(tow_force_max_N=s.max, tow_force_mean_N=s.mean, tow_force_rms_N=s.rms)
+    return out
+
+
+_LABELS = {
+    "att_peak_deg": "attitude error peak (deg)",
+    "att_jitter_deg": "attitude jitter amplitude, tow (deg)",
+    "att_rms_deg": "attitude windowed RMS, tow (deg)",
+    "att_impact_deg": "attitude impact excursion (deg)",
+    "pos_peak_m": "position error peak (m)",
+    "pos_jitter_m": "position jitter amplitude, tow (m)",
+    "pos_rms_m": "position windowed RMS, tow (m)",
+    "pos_impact_m": "position impact excursion (m)",
+}
+
+
+def metrics_markdown(values: Mapping[str, float], title: str = "") -> str:
+    """A Markdown table: per-axis metrics as rows with x, y, z columns, then scalars."""
+    lines = [f"### {title}", ""] if title else []
+    lines += ["| metric | x | y | z |", "| --- | ---: | ---: | ---: |"]
+    seen: list[str] = []
+    for key in values:
+        if "." in key and key.rsplit(".", 1)[1] in AXES:
+            base = key.rsplit(".", 1)[0]
+            if base not in seen:
+                seen.append(base)
+    for base in seen:
+        cells = [f"{values.get(f'{base}.{a}', float('nan')):.4g}" for a in AXES]
+        lines.append(f"| {_LABELS.get(base, base)} | " + " | ".join(cells) + " |")
+    scalars = [k for k in values if not ("." in k and k.rsplit(".", 1)[1] in AXES)]
+    if scalars:
+        lines += ["", "| quantity | value |", "| --- | ---: |"]
+        lines += [f"| {k} | {values[k]:.6g} |" for k in scalars]
+    return "\n".join(lines) + "\n"
