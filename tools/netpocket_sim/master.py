@@ -250,6 +250,17 @@ class _Discarded(Exception):
         self.component = component
 
 
+def _finite(comp: Component, values: dict[str, Scalar], t: float) -> dict[str, Scalar]:
+    """Raise SimulationError naming the first non-finite Real output (no silent NaN)."""
+    for name, v in values.items():
+        if isinstance(v, float) and not math.isfinite(v):
+            raise SimulationError(
+                f"{comp.name}: output {name} = {v} at t = {t:.9g} s is not finite\n"
+                f"last log messages:\n{comp.log.tail()}"
+            )
+    return values
+
+
 def _run(
     p: Component,
     c: Component,
@@ -274,13 +285,13 @@ def _run(
             _call(comp, "setting parameters", t0, comp.set_values, params)
         _call(comp, "fmi2EnterInitializationMode", t0, comp.fmu.enterInitializationMode)
         if comp is c:
-            y = p.get_values(p_read)
+            y = _finite(p, p.get_values(p_read), t0)
             _call(c, "setting inputs", t0, c.set_values, {b: y[a] for a, b in p2c})
         _call(comp, "fmi2ExitInitializationMode", t0, comp.fmu.exitInitializationMode)
         comp.mark_initialized()
 
-    y = p.get_values(p_read)
-    u = c.get_values(c_read)
+    y = _finite(p, p.get_values(p_read), t0)
+    u = _finite(c, c.get_values(c_read), t0)
     _call(p, "setting inputs", t0, p.set_values, {b: u[a] for a, b in c2p})
 
     def store(k: int, t: float) -> None:
@@ -298,7 +309,7 @@ def _run(
         try:
             _call(c, "setting inputs", t, c.set_values, {b: y[a] for a, b in p2c})
             _call(c, "fmi2DoStep", t, c.fmu.doStep, t, h)
-            u_next = c.get_values(c_read)
+            u_next = _finite(c, c.get_values(c_read), t + h)
             if not jacobi:
                 u = u_next
                 _call(p, "setting inputs", t, p.set_values, {b: u[a] for a, b in c2p})
@@ -310,14 +321,14 @@ def _run(
                 last = float(comp.fmu.getRealStatus(fmi2LastSuccessfulTime))
             except Exception as exc2:  # noqa: BLE001 - optional in FMI 2.0
                 comp.log.messages.append(f"[master] fmi2GetRealStatus failed: {exc2}")
-            y = p.get_values(p_read)
+            y = _finite(p, p.get_values(p_read), last)
             store(k + 1, last)
             msg = (
                 f"{comp.name} discarded the step from t = {t:.9g} s (h = {h:.3g} s); "
                 f"fmi2LastSuccessfulTime = {last:.9g} s; last log messages:\n{comp.log.tail()}"
             )
             return "discarded", last, msg, k + 2
-        y = p.get_values(p_read)
+        y = _finite(p, p.get_values(p_read), t + h)
         if jacobi:
             u = u_next
             _call(p, "setting inputs", t, p.set_values, {b: u[a] for a, b in c2p})
