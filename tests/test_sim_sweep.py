@@ -1,0 +1,92 @@
+"""Parameter sweeps: a 3-run grid gives the same numbers serially, in a process pool and on a
+dask LocalCluster (2 worker processes); a failing run is recorded and the sweep goes on."""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import pathlib
+import sys
+
+import pytest
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))
+
+from netpocket_sim.interface import FmuInterface  # noqa: E402
+from netpocket_sim.scenarios import Scenario  # noqa: E402
+from netpocket_sim.sweep import SweepDefinition, grid, run_sweep, runs_from_list, write_csv  # noqa: E402
+
+_DIR = os.environ.get("NETPOCKET_FMU_DIR")
+
+
+@pytest.fixture(scope="module")
+def fmus(request) -> tuple[pathlib.Path, pathlib.Path]:
+    if _DIR:
+        return pathlib.Path(_DIR) / "NetPocket.fmu", pathlib.Path(_DIR) / "AttitudeController.fmu"
+    return request.getfixturevalue("plant_fmu"), request.getfixturevalue("controller_fmu")
+
+
+def _tilts(plant: FmuInterface) -> list[list[float]]:
+    if len(plant.vector_names("sc.q0", "parameter")) != 4:
+        pytest.fail(f"the plant declares no sc.q0[1..4] parameter to sweep; parameters: {plant.parameters}")
+    return [[math.cos(a / 2), 0.0, math.sin(a / 2), 0.0] for a in map(math.radians, (0.2, 0.5, 1.0))]
+
+
+@pytest.fixture(scope="module")
+def definition(fmus) -> SweepDefinition:
+    plant = FmuInterface.read(fmus[0])
+    runs = grid(plant={"sc.q0": _tilts(plant)})
+    return SweepDefinition(Scenario(name="tilt"), runs, stop_time=3.0, step_size=0.02)
+
+
+@pytest.fixture(scope="module")
+def serial(definition, fmus):
+    return run_sweep(definition, *fmus, executor="serial")
+
+
+def _numbers(rows):
+    return [{k: v for k, v in r.items() if isinstance(v, float)} for r in rows]
+
+
+def test_grid_expands_vectors_and_the_product():
+    runs = grid(plant={"a": [1, 2], "v": [[1.0, 2.0]]}, controller={"k": [5, 6]})
+    assert len(runs) == 4 and [r.run_id for r in runs] == [0, 1, 2, 3]
+    assert runs[3].plant == {"a": 2, "v[1]": 1.0, "v[2]": 2.0} and runs[3].controller == {"k": 6}
+    with pytest.raises(ValueError, match="grid: plant.a needs a non-empty list"):
+        grid(plant={"a": []})
+
+
+def test_serial_sweep_metrics_scale_with_the_tilt(serial):
+    assert [r["status"] for r in serial] == ["completed"] * 3
+    # the loop is linear for small angles: the attitude peak is the initial tilt (deg) itself
+    for r, deg in zip(serial, (0.2, 0.5, 1.0)):
+        assert r["att_peak_deg.y"] == pytest.approx(2 * math.degrees(math.sin(math.radians(deg) / 2)), rel=1e-9)
+        assert r["att_peak_deg.x"] < 1e-9
+
+
+def test_process_pool_gives_the_serial_numbers(definition, fmus, serial, tmp_path):
+    rows = run_sweep(definition, *fmus, executor="local", workers=2)
+    assert _numbers(rows) == _numbers(serial)
+    path = write_csv(rows, tmp_path / "sweep.csv")
+    with path.open() as fh:
+        table = list(csv.DictReader(fh))
+    assert len(table) == 3 and float(table[2]["att_peak_deg.y"]) == serial[2]["att_peak_deg.y"]
+
+
+def test_dask_local_cluster_gives_the_serial_numbers(definition, fmus, serial):
+    rows = run_sweep(definition, *fmus, executor="dask", address="local", workers=2)
+    assert _numbers(rows) == _numbers(serial)
+
+
+def test_a_failing_run_is_recorded_and_the_sweep_goes_on(fmus):
+    plant = FmuInterface.read(fmus[0])
+    good = _tilts(plant)[1]
+    runs = runs_from_list([{"plant": {"sc.q0": good}}, {"plant": {"no.such.parameter": 1.0}}, {"plant": {"sc.q0": good}}])
+    # the undeclared name is dropped by the scenario layer (warned), so make run 1 fail for real:
+    runs = (runs[0], runs[1].__class__(1, {"sc.q0[1]": float("inf")}), runs[2])
+    defn = SweepDefinition(Scenario(name="fail"), runs, stop_time=0.5, step_size=0.05)
+    rows = run_sweep(defn, *fmus, executor="local", workers=2)
+    assert [r["status"] for r in rows] == ["completed", "failed", "completed"]
+    assert "sc.q0[1]" in rows[1]["error"]
+    assert rows[0]["att_peak_deg.y"] == rows[2]["att_peak_deg.y"]
