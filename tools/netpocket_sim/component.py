@@ -8,6 +8,7 @@ import tempfile
 from typing import Mapping, Sequence
 
 from fmpy import calloc, extract, free
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
     fmi2CallbackAllocateMemoryTYPE,
@@ -135,26 +136,34 @@ class Component:
         fmu = self._require()
         iface = self.interface
         groups = group_by_type(iface, values.keys())
-        for kind, (names, vrs) in groups.items():
-            vals = [convert(iface.variables[n], values[n]) for n in names]
-            if kind == "Real":
-                fmu.setReal(vrs, vals)
-            elif kind == "Integer":
-                fmu.setInteger(vrs, vals)
-            else:
-                fmu.setBoolean(vrs, vals)
+        try:
+            for kind, (names, vrs) in groups.items():
+                vals = [convert(iface.variables[n], values[n]) for n in names]
+                if kind == "Real":
+                    fmu.setReal(vrs, vals)
+                elif kind == "Integer":
+                    fmu.setInteger(vrs, vals)
+                else:
+                    fmu.setBoolean(vrs, vals)
+        except FMICallException as exc:
+            self.failed = self.failed or exc.status >= 3  # after fmi2Error only free is legal
+            raise
 
     def get_values(self, names: Sequence[str]) -> dict[str, Scalar]:
         """Get variables by name (batched per type)."""
         fmu = self._require()
         out: dict[str, Scalar] = {}
-        for kind, (ns, vrs) in group_by_type(self.interface, names).items():
-            if kind == "Real":
-                vals = fmu.getReal(vrs)
-            elif kind == "Integer":
-                vals = fmu.getInteger(vrs)
-            else:
-                vals = [bool(x) for x in fmu.getBoolean(vrs)]
-            out.update(zip(ns, vals))
+        try:
+            for kind, (ns, vrs) in group_by_type(self.interface, names).items():
+                if kind == "Real":
+                    vals = fmu.getReal(vrs)
+                elif kind == "Integer":
+                    vals = fmu.getInteger(vrs)
+                else:
+                    vals = [bool(x) for x in fmu.getBoolean(vrs)]
+                out.update(zip(ns, vals))
+        except FMICallException as exc:
+            self.failed = self.failed or exc.status >= 3
+            raise
         return out
 

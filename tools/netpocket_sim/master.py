@@ -321,13 +321,16 @@ def _run(
                 last = float(comp.fmu.getRealStatus(fmi2LastSuccessfulTime))
             except Exception as exc2:  # noqa: BLE001 - optional in FMI 2.0
                 comp.log.messages.append(f"[master] fmi2GetRealStatus failed: {exc2}")
-            y = _finite(p, p.get_values(p_read), last)
-            store(k + 1, last)
+            rows = k + 1  # row k holds t_k; add a row only if the FMU got past t_k
+            if last > t + 1e-12 * max(1.0, abs(t)):
+                y = _finite(p, p.get_values(p_read), last)
+                store(k + 1, last)
+                rows = k + 2
             msg = (
                 f"{comp.name} discarded the step from t = {t:.9g} s (h = {h:.3g} s); "
                 f"fmi2LastSuccessfulTime = {last:.9g} s; last log messages:\n{comp.log.tail()}"
             )
-            return "discarded", last, msg, k + 2
+            return "discarded", last, msg, rows
         y = _finite(p, p.get_values(p_read), t + h)
         if jacobi:
             u = u_next
