@@ -13,8 +13,15 @@
 //! See `modelDescription/README.md` for how to write a model.
 
 pub mod description;
+mod export;
+pub mod ffi;
+pub mod fmu_state;
 pub mod guid;
+pub mod instance;
+pub mod logger;
+pub mod machine;
 pub mod model;
+pub mod resource;
 pub mod state_io;
 pub mod units;
 pub mod variable;
@@ -24,6 +31,7 @@ pub use description::{
     CoSimulationCaps, DescriptionBuilder, DescriptionError, ModelDescription, ModelExchangeCaps,
     ModelStructure, Unknown, GENERATION_TOOL,
 };
+pub use ffi::Status;
 pub use model::{
     EventUpdate, FmuKind, InstantiateContext, IntegratorStepAction, Model, StepOutcome,
 };

@@ -1,0 +1,124 @@
+//! The importer's logger (FMI 2.0 section 2.1.5, `fmi2CallbackLogger`) used right: a
+//! pre-formatted message with `%` escaped as `%%` (the callback is printf-like), the
+//! `componentEnvironment` the importer gave, a category that is never NULL, and
+//! `fmi2SetDebugLogging` honoured per category.
+
+use std::ffi::{c_char, c_int, c_void, CString};
+
+use crate::ffi::{LoggerFn, Status};
+
+/// Escapes `%` as `%%` so a printf-style logger prints the message verbatim.
+pub fn escape_percent(message: &str) -> String {
+    message.replace('%', "%%")
+}
+
+fn c_string(s: &str) -> CString {
+    CString::new(s.replace('\0', "\u{FFFD}")).expect("interior NULs were replaced")
+}
+
+/// The category a message of this status is logged under.
+pub fn category_for(status: Status) -> &'static str {
+    match status {
+        Status::Ok | Status::Pending => "logEvents",
+        Status::Warning => "logStatusWarning",
+        Status::Discard => "logStatusDiscard",
+        Status::Error => "logStatusError",
+        Status::Fatal => "logStatusFatal",
+    }
+}
+
+/// One instance's logger: callback, environment, instance name, and which categories are on.
+pub struct Logger {
+    callback: Option<LoggerFn>,
+    environment: *mut c_void,
+    instance_name: CString,
+    categories: Vec<(String, CString, bool)>,
+}
+
+// SAFETY: the environment pointer is only handed back to the importer's logger, which the
+// FMI standard requires to accept it from whichever thread uses the instance.
+unsafe impl Send for Logger {}
+
+impl Logger {
+    /// A logger over the importer's callback (None: messages are dropped).
+    pub fn new(
+        callback: Option<LoggerFn>,
+        environment: *mut c_void,
+        instance_name: &str,
+        logging_on: bool,
+        category_names: &[&str],
+    ) -> Self {
+        Logger {
+            callback,
+            environment,
+            instance_name: c_string(instance_name),
+            categories: category_names
+                .iter()
+                .map(|n| (n.to_string(), c_string(n), logging_on))
+                .collect(),
+        }
+    }
+
+    /// `fmi2SetDebugLogging`: with no categories, switch every category; else the listed ones
+    /// (`logAll` means all). Err names an unknown category (nothing is changed then).
+    pub fn set_debug_logging(&mut self, on: bool, names: &[String]) -> Result<(), String> {
+        for n in names {
+            if !self.categories.iter().any(|(c, _, _)| c == n) {
+                return Err(format!("unknown log category '{n}'"));
+            }
+        }
+        let all = names.is_empty() || names.iter().any(|n| n == "logAll");
+        for (c, _, flag) in self.categories.iter_mut() {
+            if all || names.contains(c) {
+                *flag = on;
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether a message in `category` would be passed on: errors and fatal always are, the
+    /// rest when its category (or `logAll`) is switched on.
+    pub fn enabled(&self, status: Status, category: &str) -> bool {
+        if matches!(status, Status::Error | Status::Fatal) {
+            return true;
+        }
+        self.categories
+            .iter()
+            .any(|(c, _, on)| *on && (c == category || c == "logAll"))
+    }
+
+    /// Logs `message` with the category of `status`.
+    pub fn log(&self, status: Status, message: &str) {
+        self.log_in(status, category_for(status), message);
+    }
+
+    /// Logs `message` under `category` (a declared category; falls back to the status's).
+    pub fn log_in(&self, status: Status, category: &str, message: &str) {
+        let Some(cb) = self.callback else { return };
+        if !self.enabled(status, category) {
+            return;
+        }
+        let cat = self
+            .categories
+            .iter()
+            .find(|(c, _, _)| c == category)
+            .or_else(|| {
+                let fallback = category_for(status);
+                self.categories.iter().find(|(c, _, _)| c == fallback)
+            })
+            .map(|(_, cs, _)| cs.as_ptr())
+            .unwrap_or(c"logAll".as_ptr());
+        let msg = c_string(&escape_percent(message));
+        // SAFETY: the importer's callback with valid NUL-terminated strings that outlive the
+        // call, and the environment pointer it gave us.
+        unsafe {
+            cb(
+                self.environment,
+                self.instance_name.as_ptr(),
+                status as c_int,
+                cat,
+                msg.as_ptr() as *const c_char,
+            )
+        };
+    }
+}
