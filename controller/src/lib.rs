@@ -5,13 +5,22 @@
 //! The control laws are pure Rust and know nothing of FMI; `docs/controller.md` gives the
 //! equations, the parameters and the defaults with their reasons.
 
+pub mod actuators;
 pub mod control_error;
+pub mod controller;
 pub mod error;
 pub mod eso;
 pub mod feedforward;
 pub mod ftsmc;
+pub mod guidance;
+pub mod params;
 pub mod pd;
+pub mod position;
 pub mod quaternion;
 pub mod sig;
 pub mod sliding_surface;
 pub mod smc;
+
+pub use control_error::ControlError;
+pub use controller::{Controller, Inputs, Mode, Outputs};
+pub use params::ControllerParams;
