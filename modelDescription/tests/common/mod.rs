@@ -46,17 +46,48 @@ pub fn lag_description() -> netpocket_fmi::DescriptionBuilder {
         .model_exchange(true)
         .event_indicators(1)
         .default_experiment(0.0, 2.0, 0.01)
-        .variable(ScalarVariable::real_parameter("tau", VR_TAU, 1.0, "s", "time constant").min(1e-6))
-        .variable(ScalarVariable::real_parameter("x0", VR_X0, 1.0, "", "initial state"))
-        .variable(ScalarVariable::real_parameter("period", VR_PERIOD, 0.5, "s", "time-event period").min(1e-3).tunable())
-        .variable(ScalarVariable::real_parameter("level", VR_LEVEL, 0.5, "", "event-indicator level"))
+        .variable(
+            ScalarVariable::real_parameter("tau", VR_TAU, 1.0, "s", "time constant").min(1e-6),
+        )
+        .variable(ScalarVariable::real_parameter(
+            "x0",
+            VR_X0,
+            1.0,
+            "",
+            "initial state",
+        ))
+        .variable(
+            ScalarVariable::real_parameter("period", VR_PERIOD, 0.5, "s", "time-event period")
+                .min(1e-3)
+                .tunable(),
+        )
+        .variable(ScalarVariable::real_parameter(
+            "level",
+            VR_LEVEL,
+            0.5,
+            "",
+            "event-indicator level",
+        ))
         .variable(ScalarVariable::real_input("u", VR_U, 0.0, "", "input"))
         .variable(ScalarVariable::real_output("y", VR_Y, "", "output y = x"))
         .variable(ScalarVariable::real_state("x", VR_X, 1.0, "", "state"))
-        .variable(ScalarVariable::real_local("der(x)", VR_DX, "1/s", "state derivative"))
-        .variable(ScalarVariable::integer_output("events", VR_EVENTS, "time events so far"))
-        .variable(ScalarVariable::string_parameter("label", VR_LABEL, "lag 100%", "a label"))
-        .variable(ScalarVariable::boolean_parameter("verbose", VR_VERBOSE, false, "a flag"))
+        .variable(ScalarVariable::real_local(
+            "der(x)",
+            VR_DX,
+            "1/s",
+            "state derivative",
+        ))
+        .variable(ScalarVariable::integer_output(
+            "events",
+            VR_EVENTS,
+            "time events so far",
+        ))
+        .variable(ScalarVariable::string_parameter(
+            "label", VR_LABEL, "lag 100%", "a label",
+        ))
+        .variable(ScalarVariable::boolean_parameter(
+            "verbose", VR_VERBOSE, false, "a flag",
+        ))
         .variable(
             ScalarVariable::real_state("c", VR_CONST, 2.5, "", "a constant")
                 .with_variability(Variability::Constant),
@@ -161,7 +192,15 @@ impl Model for Lag {
         StepOutcome::Completed
     }
     fn write_state(&self, w: &mut StateWriter) {
-        for x in [self.tau, self.x0, self.period, self.level, self.u, self.x, self.next_event] {
+        for x in [
+            self.tau,
+            self.x0,
+            self.period,
+            self.level,
+            self.u,
+            self.x,
+            self.next_event,
+        ] {
             w.f64(x);
         }
         w.i32(self.events);
@@ -264,7 +303,11 @@ impl Recorder {
         std::mem::take(&mut *self.lines.lock().unwrap())
     }
     pub fn any(&self, needle: &str) -> bool {
-        self.lines.lock().unwrap().iter().any(|l| l.message.contains(needle))
+        self.lines
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|l| l.message.contains(needle))
     }
     pub fn dump(&self) -> String {
         format!("{:#?}", self.lines.lock().unwrap())
