@@ -1,0 +1,499 @@
+//! The ANCF Kirchhoff plate element: strains, internal force, strain energy and the analytic tangent
+//! (`design/net-physics.md` §1).
+//!
+//! At each of the 3x3 Gauss points, with `r_x = S_x e` etc.:
+//! - membrane Green-Lagrange strain from the reference metric `G`:
+//!   `eps = [(r_x·r_x - G_xx)/2, (r_y·r_y - G_yy)/2, r_x·r_y - G_xy]`;
+//! - curvature from the reference curvature `k0`, `n̂ = r_x × r_y / |r_x × r_y|`:
+//!   `kappa = [r_xx·n̂, r_yy·n̂, 2 r_xy·n̂] - k0`;
+//! - `U = ∫ W_m(eps) + W_b(kappa) dA` over the material area, `Q = ∂U/∂e`
+//!   `= ∫ B_mᵀ N + B_bᵀ M dA`;
+//! - tangent `K = ∂Q/∂e`: material parts `B_mᵀ (∂N/∂eps) B_m + B_bᵀ (∂M/∂kappa) B_b`, the membrane
+//!   geometric part `(N_xx S_xᵀS_x + N_yy S_yᵀS_y + N_xy (S_xᵀS_y + S_yᵀS_x)) ⊗ I3` and the exact
+//!   bending geometric part `Σ M_i ∂²kappa_i/∂e²` (not the Gauss-Newton shortcut).
+//!
+//! Structural damping is stiffness-proportional in the Kelvin-Voigt sense: the resultants gain
+//! `beta (∂N/∂eps) eps_dot` and `beta (∂M/∂kappa) kappa_dot` with `eps_dot = B_m e_dot`,
+//! `kappa_dot = B_b e_dot`, so the damping force is `beta K_material(e) e_dot`. Its velocity
+//! tangent `beta K_material` is exact; its position derivative is kept only through the geometric
+//! terms (the rest is dropped, documented and harmless for the Newton convergence).
+
+use super::error::AncfError;
+use super::material::PlateMaterial;
+use super::shape::{ElementTable, ShapeSample, N_DOF, N_GAUSS, N_SHAPE};
+use nalgebra::{Matrix3, Vector3};
+
+/// Nodal coordinates of one element by shape slot: `e[3 k + j]` is node `k`'s vector `j`
+/// (0: position r (m), 1: slope r_x (-), 2: slope r_y (-)).
+pub type ElementCoords = [[f64; 3]; N_SHAPE];
+/// A 36-vector in element DOF order (`3 slot + component`).
+pub type ElementVector = [f64; N_DOF];
+/// A 36x36 matrix in element DOF order (row-major).
+pub type ElementMatrix = [[f64; N_DOF]; N_DOF];
+
+/// Reference (stress-free) metric and curvature of one element at its Gauss points.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ElementReference {
+    /// `[G_xx, G_yy, G_xy] = [r0_x·r0_x, r0_y·r0_y, r0_x·r0_y]` per Gauss point (-).
+    pub metric: [[f64; 3]; N_GAUSS],
+    /// `[r0_xx·n̂0, r0_yy·n̂0, 2 r0_xy·n̂0]` per Gauss point (1/m).
+    pub curvature: [[f64; 3]; N_GAUSS],
+}
+
+impl ElementReference {
+    /// The reference state of coordinates `e0`; an error if the surface is degenerate
+    /// (`r0_x × r0_y = 0`) at a Gauss point.
+    pub fn new(table: &ElementTable, e0: &ElementCoords) -> Result<Self, AncfError> {
+        let mut metric = [[0.0; 3]; N_GAUSS];
+        let mut curvature = [[0.0; 3]; N_GAUSS];
+        for g in 0..N_GAUSS {
+            let k = Kinematics::new(&table.gauss[g], e0);
+            if !(k.nlen.is_finite() && k.nlen > 1e-12) {
+                return Err(AncfError::invalid(
+                    "reference coordinates",
+                    "degenerate element: r_x × r_y vanishes at a Gauss point",
+                ));
+            }
+            metric[g] = [k.rx.dot(&k.rx), k.ry.dot(&k.ry), k.rx.dot(&k.ry)];
+            curvature[g] = k.raw_curvature();
+        }
+        Ok(Self { metric, curvature })
+    }
+}
+
+/// Position gradients at one point.
+struct Kinematics {
+    rx: Vector3<f64>,
+    ry: Vector3<f64>,
+    rxx: Vector3<f64>,
+    ryy: Vector3<f64>,
+    rxy: Vector3<f64>,
+    nhat: Vector3<f64>,
+    nlen: f64,
+}
+
+fn v3(a: &[f64; 3]) -> Vector3<f64> {
+    Vector3::new(a[0], a[1], a[2])
+}
+
+fn comb(w: &[f64; N_SHAPE], e: &ElementCoords) -> Vector3<f64> {
+    let mut r = [0.0; 3];
+    for k in 0..N_SHAPE {
+        for c in 0..3 {
+            r[c] += w[k] * e[k][c];
+        }
+    }
+    v3(&r)
+}
+
+fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+impl Kinematics {
+    fn new(s: &ShapeSample, e: &ElementCoords) -> Self {
+        let rx = comb(&s.sx, e);
+        let ry = comb(&s.sy, e);
+        let n = rx.cross(&ry);
+        let nlen = n.norm();
+        Self {
+            rx,
+            ry,
+            rxx: comb(&s.sxx, e),
+            ryy: comb(&s.syy, e),
+            rxy: comb(&s.sxy, e),
+            nhat: n / nlen,
+            nlen,
+        }
+    }
+    fn raw_curvature(&self) -> [f64; 3] {
+        [
+            self.rxx.dot(&self.nhat),
+            self.ryy.dot(&self.nhat),
+            2.0 * self.rxy.dot(&self.nhat),
+        ]
+    }
+}
+
+/// Membrane strain and curvature at Gauss point `g` of an element in configuration `e`.
+pub fn gauss_point_strains(
+    table: &ElementTable,
+    reference: &ElementReference,
+    e: &ElementCoords,
+    g: usize,
+) -> ([f64; 3], [f64; 3]) {
+    let k = Kinematics::new(&table.gauss[g], e);
+    let m = &reference.metric[g];
+    let eps = [
+        0.5 * (k.rx.dot(&k.rx) - m[0]),
+        0.5 * (k.ry.dot(&k.ry) - m[1]),
+        k.rx.dot(&k.ry) - m[2],
+    ];
+    let kr = k.raw_curvature();
+    let k0 = &reference.curvature[g];
+    (eps, [kr[0] - k0[0], kr[1] - k0[1], kr[2] - k0[2]])
+}
+
+/// The strain energy of one element (J).
+pub fn strain_energy(
+    table: &ElementTable,
+    reference: &ElementReference,
+    material: &dyn PlateMaterial,
+    e: &ElementCoords,
+) -> f64 {
+    (0..N_GAUSS)
+        .map(|g| {
+            let (eps, kappa) = gauss_point_strains(table, reference, e, g);
+            table.gauss_area[g] * (material.membrane_energy(&eps) + material.bending_energy(&kappa))
+        })
+        .sum()
+}
+
+/// What to assemble into the element matrix: `stiffness ∂Q/∂e + damping ∂Q/∂e_dot`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TangentRequest {
+    /// Coefficient of the stiffness `∂Q/∂e`.
+    pub stiffness: f64,
+    /// Coefficient of the damping matrix `∂Q/∂e_dot`.
+    pub damping: f64,
+}
+
+/// Internal force (elastic plus stiffness-proportional damping, `beta` in s) of one element,
+/// added into `force`; if `tangent` is given, `stiffness K + damping C` is added into it.
+/// Returns the strain energy (J). `e_dot` may be `None` (no damping force).
+pub fn internal_force(
+    table: &ElementTable,
+    reference: &ElementReference,
+    material: &dyn PlateMaterial,
+    e: &ElementCoords,
+    e_dot: Option<&ElementCoords>,
+    beta: f64,
+    force: &mut ElementVector,
+    mut tangent: Option<(&mut ElementMatrix, TangentRequest)>,
+) -> f64 {
+    let mut energy = 0.0;
+    for g in 0..N_GAUSS {
+        let s = &table.gauss[g];
+        let w = table.gauss_area[g];
+        let k = Kinematics::new(s, e);
+        let m0 = &reference.metric[g];
+        let k0 = &reference.curvature[g];
+        let eps = [
+            0.5 * (k.rx.dot(&k.rx) - m0[0]),
+            0.5 * (k.ry.dot(&k.ry) - m0[1]),
+            k.rx.dot(&k.ry) - m0[2],
+        ];
+        let kr = k.raw_curvature();
+        let kappa = [kr[0] - k0[0], kr[1] - k0[1], kr[2] - k0[2]];
+        let (mut nres, cm) = material.membrane(&eps);
+        let (mut mres, cb) = material.bending(&kappa);
+        energy += w * (material.membrane_energy(&eps) + material.bending_energy(&kappa));
+
+        // Membrane B rows per slot: d eps_i / d E_k = bm[k][i] (a 3-vector).
+        let mut bm = [[Vector3::zeros(); 3]; N_SHAPE];
+        // Bending: d kappa_i / d E_k = bb[k][i].
+        let mut bb = [[Vector3::zeros(); 3]; N_SHAPE];
+        let p = Matrix3::identity() - k.nhat * k.nhat.transpose();
+        let u = [p * k.rxx / k.nlen, p * k.ryy / k.nlen, p * k.rxy / k.nlen];
+        let ux = [u[0].cross(&k.rx), u[1].cross(&k.rx), u[2].cross(&k.rx)];
+        let uy = [u[0].cross(&k.ry), u[1].cross(&k.ry), u[2].cross(&k.ry)];
+        for a in 0..N_SHAPE {
+            let (sx, sy) = (s.sx[a], s.sy[a]);
+            bm[a][0] = k.rx * sx;
+            bm[a][1] = k.ry * sy;
+            bm[a][2] = k.ry * sx + k.rx * sy;
+            bb[a][0] = k.nhat * s.sxx[a] + ux[0] * sy - uy[0] * sx;
+            bb[a][1] = k.nhat * s.syy[a] + ux[1] * sy - uy[1] * sx;
+            bb[a][2] = (k.nhat * s.sxy[a] + ux[2] * sy - uy[2] * sx) * 2.0;
+        }
+        if let (Some(ed), true) = (e_dot, beta != 0.0) {
+            let mut epsd = [0.0; 3];
+            let mut kapd = [0.0; 3];
+            for a in 0..N_SHAPE {
+                let va = v3(&ed[a]);
+                for i in 0..3 {
+                    epsd[i] += bm[a][i].dot(&va);
+                    kapd[i] += bb[a][i].dot(&va);
+                }
+            }
+            for i in 0..3 {
+                for j in 0..3 {
+                    nres[i] += beta * cm[i][j] * epsd[j];
+                    mres[i] += beta * cb[i][j] * kapd[j];
+                }
+            }
+        }
+        for a in 0..N_SHAPE {
+            let q = (bm[a][0] * nres[0]
+                + bm[a][1] * nres[1]
+                + bm[a][2] * nres[2]
+                + bb[a][0] * mres[0]
+                + bb[a][1] * mres[1]
+                + bb[a][2] * mres[2])
+                * w;
+            for c in 0..3 {
+                force[3 * a + c] += q[c];
+            }
+        }
+
+        let Some((kmat, req)) = tangent.as_mut() else {
+            continue;
+        };
+        let mat_coef = w * (req.stiffness + req.damping * beta);
+        let geo_coef = w * req.stiffness;
+        // C B_l per slot.
+        let mut cbm = [[Vector3::zeros(); 3]; N_SHAPE];
+        let mut cbb = [[Vector3::zeros(); 3]; N_SHAPE];
+        for l in 0..N_SHAPE {
+            for i in 0..3 {
+                cbm[l][i] =
+                    (bm[l][0] * cm[i][0] + bm[l][1] * cm[i][1] + bm[l][2] * cm[i][2]) * mat_coef;
+                cbb[l][i] =
+                    (bb[l][0] * cb[i][0] + bb[l][1] * cb[i][1] + bb[l][2] * cb[i][2]) * mat_coef;
+            }
+        }
+        // Bending geometric part: Hessian of c̃·n̂ with c̃ = Σ f_i M_i r_(i), S̃ likewise.
+        let f = [mres[0], mres[1], 2.0 * mres[2]];
+        let ct = k.rxx * f[0] + k.ryy * f[1] + k.rxy * f[2];
+        let phi = ct.dot(&k.nhat);
+        let ut = p * ct / k.nlen;
+        let skew_ut_t = skew(&ut).transpose();
+        let (skx, sky) = (skew(&k.rx), skew(&k.ry));
+        let mut gmat = [Matrix3::zeros(); N_SHAPE]; // P J_k
+        let mut an = [Vector3::zeros(); N_SHAPE]; // J_kᵀ n̂
+        let mut au = [Vector3::zeros(); N_SHAPE]; // J_kᵀ ũ
+        let mut st = [0.0; N_SHAPE];
+        for a in 0..N_SHAPE {
+            let j = skx * s.sy[a] - sky * s.sx[a];
+            gmat[a] = p * j;
+            an[a] = j.transpose() * k.nhat;
+            au[a] = j.transpose() * ut;
+            st[a] = f[0] * s.sxx[a] + f[1] * s.syy[a] + f[2] * s.sxy[a];
+        }
+        let il = 1.0 / k.nlen;
+        for a in 0..N_SHAPE {
+            for b in a..N_SHAPE {
+                let mut blk = Matrix3::zeros();
+                for i in 0..3 {
+                    blk += bm[a][i] * cbm[b][i].transpose() + bb[a][i] * cbb[b][i].transpose();
+                }
+                let sxa = s.sx[a];
+                let sya = s.sy[a];
+                let sxb = s.sx[b];
+                let syb = s.sy[b];
+                let geo_m =
+                    nres[0] * sxa * sxb + nres[1] * sya * syb + nres[2] * (sxa * syb + sya * sxb);
+                let mut hb = (gmat[b] * st[a] + gmat[a].transpose() * st[b]) * il
+                    - (an[a] * au[b].transpose() + au[a] * an[b].transpose()) * il
+                    - gmat[a].transpose() * gmat[b] * (phi * il * il)
+                    + skew_ut_t * (sxa * syb - sya * sxb);
+                for d in 0..3 {
+                    hb[(d, d)] += geo_m;
+                }
+                blk += hb * geo_coef;
+                for r in 0..3 {
+                    for c in 0..3 {
+                        kmat[3 * a + r][3 * b + c] += blk[(r, c)];
+                        if b != a {
+                            kmat[3 * b + c][3 * a + r] += blk[(r, c)];
+                        }
+                    }
+                }
+            }
+        }
+    }
+    energy
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ancf::material::{IsotropicPlate, NetPlate};
+
+    fn flat_coords(a: f64, b: f64) -> ElementCoords {
+        let xs = [0.0, a, a, 0.0];
+        let ys = [0.0, 0.0, b, b];
+        let mut e = [[0.0; 3]; N_SHAPE];
+        for n in 0..4 {
+            e[3 * n] = [xs[n], ys[n], 0.0];
+            e[3 * n + 1] = [1.0, 0.0, 0.0];
+            e[3 * n + 2] = [0.0, 1.0, 0.0];
+        }
+        e
+    }
+
+    /// A deterministic pseudo-random perturbation in [-1, 1].
+    fn wobble(i: usize) -> f64 {
+        let x = ((i as f64 + 1.0) * 12.9898).sin() * 43758.5453;
+        2.0 * (x - x.floor()) - 1.0
+    }
+
+    fn perturbed(e0: &ElementCoords, amp: f64, stretch: f64) -> ElementCoords {
+        let mut e = *e0;
+        for s in 0..N_SHAPE {
+            for c in 0..3 {
+                e[s][c] += amp * wobble(3 * s + c);
+            }
+            // uniform stretch: positions and slopes scaled in x and y
+            e[s][0] *= stretch;
+            e[s][1] *= stretch;
+        }
+        e
+    }
+
+    fn force_of(
+        t: &ElementTable,
+        r: &ElementReference,
+        m: &dyn PlateMaterial,
+        e: &ElementCoords,
+    ) -> ElementVector {
+        let mut f = [0.0; N_DOF];
+        internal_force(t, r, m, e, None, 0.0, &mut f, None);
+        f
+    }
+
+    fn rotation(axis: [f64; 3], angle: f64) -> Matrix3<f64> {
+        *nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(v3(&axis)), angle)
+            .matrix()
+    }
+
+    #[test]
+    fn rigid_motion_gives_zero_strain_and_force() {
+        let (a, b) = (0.9, 1.2);
+        let t = ElementTable::new(a, b);
+        // a curved reference (so the check is not trivially flat)
+        let mut e0 = flat_coords(a, b);
+        e0[6][2] = 0.05;
+        e0[7][2] = 0.03;
+        let r = ElementReference::new(&t, &e0).unwrap();
+        let rot = rotation([0.3, -0.5, 0.8], 1.1);
+        let shift = Vector3::new(3.0, -2.0, 7.0);
+        let mut e = e0;
+        for s in 0..N_SHAPE {
+            let v = rot * v3(&e0[s]);
+            e[s] = if s % 3 == 0 {
+                (v + shift).into()
+            } else {
+                v.into()
+            };
+        }
+        let net = NetPlate::kevlar_default();
+        let plate = IsotropicPlate::new(70e9, 0.3, 2e-3, 2700.0).unwrap();
+        for m in [&net as &dyn PlateMaterial, &plate] {
+            for g in 0..N_GAUSS {
+                let (eps, kap) = gauss_point_strains(&t, &r, &e, g);
+                for i in 0..3 {
+                    assert!(
+                        eps[i].abs() < 1e-11 && kap[i].abs() < 1e-11,
+                        "{eps:?} {kap:?}"
+                    );
+                }
+            }
+            let f = force_of(&t, &r, m, &e);
+            let fmax = f.iter().fold(0.0f64, |x, y| x.max(y.abs()));
+            assert!(fmax < 1e-4, "rigid motion force {fmax}");
+        }
+    }
+
+    fn check_gradient_and_tangent(m: &dyn PlateMaterial, stretch: f64, amp: f64) {
+        let (a, b) = (0.8, 1.1);
+        let t = ElementTable::new(a, b);
+        let e0 = flat_coords(a, b);
+        let r = ElementReference::new(&t, &e0).unwrap();
+        let e = perturbed(&e0, amp, stretch);
+        let mut f = [0.0; N_DOF];
+        let mut kmat = [[0.0; N_DOF]; N_DOF];
+        let req = TangentRequest {
+            stiffness: 1.0,
+            damping: 0.0,
+        };
+        let u = internal_force(&t, &r, m, &e, None, 0.0, &mut f, Some((&mut kmat, req)));
+        assert!((u - strain_energy(&t, &r, m, &e)).abs() <= 1e-12 * u.abs().max(1e-30));
+        let fscale = f.iter().fold(0.0f64, |x, y| x.max(y.abs()));
+        let kscale = kmat.iter().flatten().fold(0.0f64, |x, y| x.max(y.abs()));
+        let h = 1e-6;
+        for d in 0..N_DOF {
+            let (s, c) = (d / 3, d % 3);
+            let mut ep = e;
+            let mut em = e;
+            ep[s][c] += h;
+            em[s][c] -= h;
+            let du = (strain_energy(&t, &r, m, &ep) - strain_energy(&t, &r, m, &em)) / (2.0 * h);
+            assert!(
+                (du - f[d]).abs() <= 1e-6 * fscale,
+                "dof {d}: dU/de {du} vs Q {}",
+                f[d]
+            );
+            let fp = force_of(&t, &r, m, &ep);
+            let fm = force_of(&t, &r, m, &em);
+            for i in 0..N_DOF {
+                let fd = (fp[i] - fm[i]) / (2.0 * h);
+                assert!(
+                    (fd - kmat[i][d]).abs() <= 1e-6 * kscale,
+                    "K[{i}][{d}] = {} vs fd {fd} (scale {kscale})",
+                    kmat[i][d]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn isotropic_force_is_energy_gradient_and_tangent_is_jacobian() {
+        let plate = IsotropicPlate::new(70e9, 0.3, 5e-3, 2700.0).unwrap();
+        check_gradient_and_tangent(&plate, 1.002, 0.02);
+        check_gradient_and_tangent(&plate, 0.997, 0.05);
+    }
+
+    #[test]
+    fn net_force_is_energy_gradient_and_tangent_is_jacobian_taut_and_slack() {
+        let net = NetPlate::kevlar_default();
+        // taut: 0.3 % stretch plus a wobble
+        check_gradient_and_tangent(&net, 1.003, 2e-4);
+        // slack: 0.5 % compression with folds
+        check_gradient_and_tangent(&net, 0.995, 0.03);
+    }
+
+    #[test]
+    fn damping_tangent_is_velocity_jacobian() {
+        let net = NetPlate::kevlar_default();
+        let (a, b) = (1.0, 1.0);
+        let t = ElementTable::new(a, b);
+        let e0 = flat_coords(a, b);
+        let r = ElementReference::new(&t, &e0).unwrap();
+        let e = perturbed(&e0, 1e-3, 1.002);
+        let mut v = [[0.0; 3]; N_SHAPE];
+        for s in 0..N_SHAPE {
+            for c in 0..3 {
+                v[s][c] = 0.1 * wobble(100 + 3 * s + c);
+            }
+        }
+        let beta = 1e-3;
+        let mut f0 = [0.0; N_DOF];
+        let mut c = [[0.0; N_DOF]; N_DOF];
+        let req = TangentRequest {
+            stiffness: 0.0,
+            damping: 1.0,
+        };
+        internal_force(
+            &t,
+            &r,
+            &net,
+            &e,
+            Some(&v),
+            beta,
+            &mut f0,
+            Some((&mut c, req)),
+        );
+        let cscale = c.iter().flatten().fold(0.0f64, |x, y| x.max(y.abs()));
+        for d in 0..N_DOF {
+            let mut vp = v;
+            vp[d / 3][d % 3] += 1e-3;
+            let mut fp = [0.0; N_DOF];
+            internal_force(&t, &r, &net, &e, Some(&vp), beta, &mut fp, None);
+            for i in 0..N_DOF {
+                let fd = (fp[i] - f0[i]) / 1e-3;
+                assert!((fd - c[i][d]).abs() <= 1e-6 * cscale);
+            }
+        }
+    }
+}

@@ -1,0 +1,365 @@
+//! Plate materials behind one interface: the isotropic Kirchhoff plate and the net's equivalent
+//! plate (`design/net-physics.md` §2).
+//!
+//! Strains are the membrane Green-Lagrange strains `eps = [eps_xx, eps_yy, gamma_xy]`
+//! (`gamma_xy = 2 eps_xy`, engineering shear) and curvatures `kappa = [k_xx, k_yy, 2 k_xy]`, both
+//! measured from the reference configuration. A material returns the stress resultants
+//! `N` (N/m, second Piola-Kirchhoff per unit reference length) and moments `M` (N m/m = N) with
+//! their tangents, and the stored energy per unit area (J/m^2).
+
+use super::error::{non_negative, positive, AncfError};
+
+/// A 3x3 matrix in Voigt order (xx, yy, xy).
+pub type Voigt3 = [[f64; 3]; 3];
+
+/// The constitutive law of a thin plate (membrane and bending resultants per unit area).
+pub trait PlateMaterial: Send + Sync + std::fmt::Debug {
+    /// Mass per unit reference area `rho_A` (kg/m^2).
+    fn areal_density(&self) -> f64;
+    /// Membrane resultants `N` (N/m) and tangent `dN/deps` (N/m) at strain `eps`.
+    fn membrane(&self, eps: &[f64; 3]) -> ([f64; 3], Voigt3);
+    /// Bending moments `M` (N) and tangent `dM/dkappa` (N m) at curvature `kappa` (1/m).
+    fn bending(&self, kappa: &[f64; 3]) -> ([f64; 3], Voigt3);
+    /// Membrane energy per unit area (J/m^2), with `dW/deps = N`.
+    fn membrane_energy(&self, eps: &[f64; 3]) -> f64;
+    /// Bending energy per unit area (J/m^2), with `dW/dkappa = M`.
+    fn bending_energy(&self, kappa: &[f64; 3]) -> f64;
+}
+
+fn mat_vec(c: &Voigt3, v: &[f64; 3]) -> [f64; 3] {
+    [
+        c[0][0] * v[0] + c[0][1] * v[1] + c[0][2] * v[2],
+        c[1][0] * v[0] + c[1][1] * v[1] + c[1][2] * v[2],
+        c[2][0] * v[0] + c[2][1] * v[1] + c[2][2] * v[2],
+    ]
+}
+
+fn quad(c: &Voigt3, v: &[f64; 3]) -> f64 {
+    let cv = mat_vec(c, v);
+    0.5 * (cv[0] * v[0] + cv[1] * v[1] + cv[2] * v[2])
+}
+
+/// A homogeneous isotropic Kirchhoff plate: `A = E h/(1-nu^2) C`, `D = E h^3/(12(1-nu^2)) C`,
+/// `C = [[1, nu, 0], [nu, 1, 0], [0, 0, (1-nu)/2]]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IsotropicPlate {
+    /// Young's modulus (Pa).
+    pub youngs_modulus: f64,
+    /// Poisson's ratio (-).
+    pub poisson_ratio: f64,
+    /// Thickness (m).
+    pub thickness: f64,
+    /// Density (kg/m^3).
+    pub density: f64,
+    membrane_c: Voigt3,
+    bending_c: Voigt3,
+}
+
+impl IsotropicPlate {
+    /// A plate of modulus `youngs_modulus` (Pa), `poisson_ratio` in [0, 0.5), `thickness` (m),
+    /// `density` (kg/m^3).
+    pub fn new(
+        youngs_modulus: f64,
+        poisson_ratio: f64,
+        thickness: f64,
+        density: f64,
+    ) -> Result<Self, AncfError> {
+        positive("youngs_modulus", youngs_modulus)?;
+        positive("thickness", thickness)?;
+        positive("density", density)?;
+        if !(poisson_ratio.is_finite() && (0.0..0.5).contains(&poisson_ratio)) {
+            return Err(AncfError::invalid(
+                "poisson_ratio",
+                format!("must be in [0, 0.5), got {poisson_ratio}"),
+            ));
+        }
+        let nu = poisson_ratio;
+        let c = [[1.0, nu, 0.0], [nu, 1.0, 0.0], [0.0, 0.0, 0.5 * (1.0 - nu)]];
+        let am = youngs_modulus * thickness / (1.0 - nu * nu);
+        let dm = youngs_modulus * thickness.powi(3) / (12.0 * (1.0 - nu * nu));
+        let scale = |s: f64| c.map(|row| row.map(|v| v * s));
+        Ok(Self {
+            youngs_modulus,
+            poisson_ratio,
+            thickness,
+            density,
+            membrane_c: scale(am),
+            bending_c: scale(dm),
+        })
+    }
+
+    /// Flexural rigidity `D = E h^3 / (12 (1 - nu^2))` (N m).
+    pub fn flexural_rigidity(&self) -> f64 {
+        self.bending_c[0][0]
+    }
+}
+
+impl PlateMaterial for IsotropicPlate {
+    fn areal_density(&self) -> f64 {
+        self.density * self.thickness
+    }
+    fn membrane(&self, eps: &[f64; 3]) -> ([f64; 3], Voigt3) {
+        (mat_vec(&self.membrane_c, eps), self.membrane_c)
+    }
+    fn bending(&self, kappa: &[f64; 3]) -> ([f64; 3], Voigt3) {
+        (mat_vec(&self.bending_c, kappa), self.bending_c)
+    }
+    fn membrane_energy(&self, eps: &[f64; 3]) -> f64 {
+        quad(&self.membrane_c, eps)
+    }
+    fn bending_energy(&self, kappa: &[f64; 3]) -> f64 {
+        quad(&self.bending_c, kappa)
+    }
+}
+
+/// The net as an equivalent orthotropic plate (square mesh of round threads along the material
+/// x and y directions), `design/net-physics.md` §2:
+/// `rho_A = 2 rho (pi d^2/4)/s`, `A11 = A22 = E (pi d^2/4)/s`, `A12 = 0`,
+/// `A66 = shear_fraction A11` (a square net trellises: regularised), `D11 = D22 = E (pi d^4/64)/s`,
+/// `D12 = 0`, `D66 = twist_fraction D11`.
+///
+/// Threads carry no compression: per thread direction the resultant is
+/// `N = A11 (c eps + (1 - c) ramp(eps))` with `c = compression_fraction` and the C1 ramp
+/// `ramp = 0` for `eps <= 0`, `eps^2/(2 delta)` for `0 < eps < delta`, `eps - delta/2` beyond,
+/// `delta = smoothing_strain` (a kink stalls Newton when many points sit near zero strain).
+#[derive(Clone, Debug, PartialEq)]
+pub struct NetPlate {
+    /// Thread diameter `d` (m).
+    pub thread_diameter: f64,
+    /// Mesh spacing `s` (m).
+    pub mesh_spacing: f64,
+    /// Thread Young's modulus (Pa), Kevlar 49: 124 GPa.
+    pub youngs_modulus: f64,
+    /// Thread density (kg/m^3), Kevlar 49: 1440.
+    pub density: f64,
+    /// Residual compressive stiffness as a fraction of `A11` (-).
+    pub compression_fraction: f64,
+    /// Width of the smoothed tension/compression switch (strain, -).
+    pub smoothing_strain: f64,
+    /// In-plane shear stiffness `A66 / A11` (-).
+    pub shear_fraction: f64,
+    /// Twisting stiffness `D66 / D11` (-).
+    pub twist_fraction: f64,
+    a11: f64,
+    d11: f64,
+    rho_a: f64,
+}
+
+impl NetPlate {
+    /// Kevlar 49 Young's modulus (Pa).
+    pub const KEVLAR_E: f64 = 124e9;
+    /// Kevlar 49 density (kg/m^3).
+    pub const KEVLAR_DENSITY: f64 = 1440.0;
+
+    /// A net of `thread_diameter` (m) at `mesh_spacing` (m) made of a fibre of
+    /// `youngs_modulus` (Pa) and `density` (kg/m^3), with the default regularisation
+    /// (compression 1e-3, smoothing strain 1e-5, shear 1e-2, twist 1e-2).
+    pub fn new(
+        thread_diameter: f64,
+        mesh_spacing: f64,
+        youngs_modulus: f64,
+        density: f64,
+    ) -> Result<Self, AncfError> {
+        Self::with_regularisation(
+            thread_diameter,
+            mesh_spacing,
+            youngs_modulus,
+            density,
+            1e-3,
+            1e-5,
+            1e-2,
+            1e-2,
+        )
+    }
+
+    /// The default net: Kevlar 49, d = 1 mm, s = 50 mm (rho_A = 0.045 kg/m^2, A11 = 1.95e6 N/m,
+    /// D11 = 0.12 N m).
+    pub fn kevlar_default() -> Self {
+        Self::new(1e-3, 50e-3, Self::KEVLAR_E, Self::KEVLAR_DENSITY)
+            .expect("the default net parameters are valid")
+    }
+
+    /// As [`NetPlate::new`] with every regularisation parameter explicit.
+    pub fn with_regularisation(
+        thread_diameter: f64,
+        mesh_spacing: f64,
+        youngs_modulus: f64,
+        density: f64,
+        compression_fraction: f64,
+        smoothing_strain: f64,
+        shear_fraction: f64,
+        twist_fraction: f64,
+    ) -> Result<Self, AncfError> {
+        positive("thread_diameter", thread_diameter)?;
+        positive("mesh_spacing", mesh_spacing)?;
+        positive("youngs_modulus", youngs_modulus)?;
+        positive("density", density)?;
+        non_negative("compression_fraction", compression_fraction)?;
+        if compression_fraction > 1.0 {
+            return Err(AncfError::invalid("compression_fraction", "must be <= 1"));
+        }
+        positive("smoothing_strain", smoothing_strain)?;
+        non_negative("shear_fraction", shear_fraction)?;
+        non_negative("twist_fraction", twist_fraction)?;
+        if thread_diameter > mesh_spacing {
+            return Err(AncfError::invalid(
+                "thread_diameter",
+                "must not exceed mesh_spacing",
+            ));
+        }
+        let area = std::f64::consts::PI * thread_diameter.powi(2) / 4.0;
+        let inertia = std::f64::consts::PI * thread_diameter.powi(4) / 64.0;
+        Ok(Self {
+            thread_diameter,
+            mesh_spacing,
+            youngs_modulus,
+            density,
+            compression_fraction,
+            smoothing_strain,
+            shear_fraction,
+            twist_fraction,
+            a11: youngs_modulus * area / mesh_spacing,
+            d11: youngs_modulus * inertia / mesh_spacing,
+            rho_a: 2.0 * density * area / mesh_spacing,
+        })
+    }
+
+    /// Membrane stiffness per thread direction `A11` (N/m).
+    pub fn membrane_stiffness(&self) -> f64 {
+        self.a11
+    }
+
+    /// Bending stiffness per thread direction `D11` (N m).
+    pub fn bending_stiffness(&self) -> f64 {
+        self.d11
+    }
+
+    /// Membrane wave speed `sqrt(A11 / rho_A) = sqrt(E / 2 rho)` (m/s).
+    pub fn wave_speed(&self) -> f64 {
+        (self.a11 / self.rho_a).sqrt()
+    }
+
+    /// Tension-only thread law: (N/A11, dN/deps / A11, W/A11) at strain `e`.
+    fn thread(&self, e: f64) -> (f64, f64, f64) {
+        let (c, d) = (self.compression_fraction, self.smoothing_strain);
+        let (r, dr, w) = if e <= 0.0 {
+            (0.0, 0.0, 0.0)
+        } else if e < d {
+            (e * e / (2.0 * d), e / d, e * e * e / (6.0 * d))
+        } else {
+            (
+                e - 0.5 * d,
+                1.0,
+                d * d / 6.0 + 0.5 * (e * e - d * d) - 0.5 * d * (e - d),
+            )
+        };
+        (
+            c * e + (1.0 - c) * r,
+            c + (1.0 - c) * dr,
+            0.5 * c * e * e + (1.0 - c) * w,
+        )
+    }
+}
+
+impl PlateMaterial for NetPlate {
+    fn areal_density(&self) -> f64 {
+        self.rho_a
+    }
+    fn membrane(&self, eps: &[f64; 3]) -> ([f64; 3], Voigt3) {
+        let (n1, k1, _) = self.thread(eps[0]);
+        let (n2, k2, _) = self.thread(eps[1]);
+        let a66 = self.shear_fraction * self.a11;
+        (
+            [self.a11 * n1, self.a11 * n2, a66 * eps[2]],
+            [
+                [self.a11 * k1, 0.0, 0.0],
+                [0.0, self.a11 * k2, 0.0],
+                [0.0, 0.0, a66],
+            ],
+        )
+    }
+    fn bending(&self, kappa: &[f64; 3]) -> ([f64; 3], Voigt3) {
+        let d66 = self.twist_fraction * self.d11;
+        (
+            [self.d11 * kappa[0], self.d11 * kappa[1], d66 * kappa[2]],
+            [[self.d11, 0.0, 0.0], [0.0, self.d11, 0.0], [0.0, 0.0, d66]],
+        )
+    }
+    fn membrane_energy(&self, eps: &[f64; 3]) -> f64 {
+        let (_, _, w1) = self.thread(eps[0]);
+        let (_, _, w2) = self.thread(eps[1]);
+        self.a11 * (w1 + w2) + 0.5 * self.shear_fraction * self.a11 * eps[2] * eps[2]
+    }
+    fn bending_energy(&self, kappa: &[f64; 3]) -> f64 {
+        0.5 * self.d11 * (kappa[0] * kappa[0] + kappa[1] * kappa[1])
+            + 0.5 * self.twist_fraction * self.d11 * kappa[2] * kappa[2]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_net_matches_the_design_figures() {
+        let n = NetPlate::kevlar_default();
+        assert!((n.areal_density() - 0.045).abs() < 5e-4);
+        assert!((n.membrane_stiffness() - 1.948e6).abs() < 1e4);
+        assert!((n.bending_stiffness() - 0.1217).abs() < 1e-3);
+        let c = (124e9f64 / (2.0 * 1440.0)).sqrt();
+        assert!((n.wave_speed() - c).abs() < 1e-9 * c);
+        assert!((n.wave_speed() - 6562.0).abs() < 5.0);
+    }
+
+    #[test]
+    fn resultants_are_energy_gradients_and_tangents_their_jacobians() {
+        let net = NetPlate::kevlar_default();
+        let plate = IsotropicPlate::new(70e9, 0.3, 1e-3, 2700.0).unwrap();
+        let mats: [&dyn PlateMaterial; 2] = [&net, &plate];
+        for m in mats {
+            for eps in [
+                [2e-3, -1e-3, 4e-4],
+                [4e-6, 7e-6, -1e-4],
+                [-3e-3, 2e-5, 1e-3],
+            ] {
+                let (n, c) = m.membrane(&eps);
+                for i in 0..3 {
+                    let h = 1e-9;
+                    let (mut p, mut q) = (eps, eps);
+                    p[i] += h;
+                    q[i] -= h;
+                    let dw = (m.membrane_energy(&p) - m.membrane_energy(&q)) / (2.0 * h);
+                    assert!((dw - n[i]).abs() <= 1e-6 * (1.0 + n[i].abs()) * 1e2);
+                    let (np, _) = m.membrane(&p);
+                    let (nq, _) = m.membrane(&q);
+                    for j in 0..3 {
+                        let fd = (np[j] - nq[j]) / (2.0 * h);
+                        assert!((fd - c[j][i]).abs() <= 1e-4 * (1.0 + c[j][i].abs()));
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn threads_carry_no_compression() {
+        let net = NetPlate::kevlar_default();
+        let (nt, _) = net.membrane(&[1e-3, 0.0, 0.0]);
+        let (nc, kc) = net.membrane(&[-1e-3, 0.0, 0.0]);
+        assert!(nt[0] > 0.99 * net.membrane_stiffness() * 1e-3);
+        assert!(nc[0] < 0.0 && nc[0].abs() <= 1.01e-3 * nt[0]);
+        assert!(kc[0][0] <= 1.001e-3 * net.membrane_stiffness());
+    }
+
+    #[test]
+    fn bad_parameters_are_named() {
+        match IsotropicPlate::new(70e9, 0.6, 1e-3, 2700.0) {
+            Err(AncfError::InvalidParameter { name, .. }) => assert_eq!(name, "poisson_ratio"),
+            other => panic!("expected an error, got {other:?}"),
+        }
+        match NetPlate::new(1e-3, f64::NAN, 1e9, 1e3) {
+            Err(AncfError::InvalidParameter { name, .. }) => assert_eq!(name, "mesh_spacing"),
+            other => panic!("expected an error, got {other:?}"),
+        }
+    }
+}
