@@ -1,1 +1,7 @@
 //! NetPocket plant (being built).
+pub mod contact;
+pub mod rigid_body;
+pub mod capture;
+pub mod ancf;
+pub mod fmi_binding;
+netpocket_fmi::export_fmi2!(crate::fmi_binding::NetPocket);
