@@ -1,7 +1,3 @@
 //! NetPocket plant (being built).
-pub mod contact;
-pub mod rigid_body;
-pub mod capture;
 pub mod ancf;
-pub mod fmi_binding;
-netpocket_fmi::export_fmi2!(crate::fmi_binding::NetPocket);
+pub mod capture;
