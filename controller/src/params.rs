@@ -45,9 +45,9 @@ pub struct ControllerParams {
     pub smc: SmcParams,
     /// PD baseline.
     pub pd: PdParams,
-    /// Torque limit per body axis (N m; infinite = unbounded).
+    /// Torque limit per body axis (N m; [`UNBOUNDED`] by default).
     pub torque_max: Vector3<f64>,
-    /// Force limit per inertial axis (N; infinite = unbounded).
+    /// Force limit per inertial axis (N; [`UNBOUNDED`] by default).
     pub force_max: Vector3<f64>,
     /// PWPF modulator of the torque.
     pub pwpf: PwpfParams,
@@ -117,8 +117,8 @@ impl Default for ControllerParams {
                 kp: inertia * (2.0 * w_pd * w_pd),
                 kd: inertia * (2.0 * w_pd),
             },
-            torque_max: Vector3::repeat(f64::INFINITY),
-            force_max: Vector3::repeat(f64::INFINITY),
+            torque_max: Vector3::repeat(UNBOUNDED),
+            force_max: Vector3::repeat(UNBOUNDED),
             pwpf: PwpfParams {
                 enabled: false,
                 gain: 4.5,
@@ -174,7 +174,9 @@ pub struct BooleanParameter {
     pub set: fn(&mut ControllerParams, bool),
 }
 
-const INF: f64 = f64::INFINITY;
+/// The torque or force limit that means "unbounded" (N m or N): finite, so that it can be an
+/// FMI start and max value, and far beyond any thruster.
+pub const UNBOUNDED: f64 = 1e15;
 
 macro_rules! real_parameters {
     ($($name:literal, $unit:literal, $min:expr, $max:expr, $desc:literal, |$p:ident| $field:expr;)*) => {
@@ -236,12 +238,12 @@ real_parameters! {
     "pd.Kd[1]", "N.m.s", 0.0, 1e12, "PD gain Kd on omega_e, x_B", |p| p.pd.kd.x;
     "pd.Kd[2]", "N.m.s", 0.0, 1e12, "PD gain Kd on omega_e, y_B", |p| p.pd.kd.y;
     "pd.Kd[3]", "N.m.s", 0.0, 1e12, "PD gain Kd on omega_e, z_B", |p| p.pd.kd.z;
-    "torque_max[1]", "N.m", 0.0, INF, "torque limit about x_B (inf: unbounded; PWPF on-level)", |p| p.torque_max.x;
-    "torque_max[2]", "N.m", 0.0, INF, "torque limit about y_B (inf: unbounded; PWPF on-level)", |p| p.torque_max.y;
-    "torque_max[3]", "N.m", 0.0, INF, "torque limit about z_B (inf: unbounded; PWPF on-level)", |p| p.torque_max.z;
-    "force_max[1]", "N", 0.0, INF, "force limit along x_I (inf: unbounded)", |p| p.force_max.x;
-    "force_max[2]", "N", 0.0, INF, "force limit along y_I (inf: unbounded)", |p| p.force_max.y;
-    "force_max[3]", "N", 0.0, INF, "force limit along z_I (inf: unbounded)", |p| p.force_max.z;
+    "torque_max[1]", "N.m", 0.0, UNBOUNDED, "torque limit about x_B (1e15: unbounded; the PWPF on-level)", |p| p.torque_max.x;
+    "torque_max[2]", "N.m", 0.0, UNBOUNDED, "torque limit about y_B (1e15: unbounded; the PWPF on-level)", |p| p.torque_max.y;
+    "torque_max[3]", "N.m", 0.0, UNBOUNDED, "torque limit about z_B (1e15: unbounded; the PWPF on-level)", |p| p.torque_max.z;
+    "force_max[1]", "N", 0.0, UNBOUNDED, "force limit along x_I (1e15: unbounded)", |p| p.force_max.x;
+    "force_max[2]", "N", 0.0, UNBOUNDED, "force limit along y_I (1e15: unbounded)", |p| p.force_max.y;
+    "force_max[3]", "N", 0.0, UNBOUNDED, "force limit along z_I (1e15: unbounded)", |p| p.force_max.z;
     "pwpf.Km", "1", 0.0, 1e3, "PWPF filter gain K_m > 0", |p| p.pwpf.gain;
     "pwpf.tau", "s", 1e-6, 1e3, "PWPF filter time constant tau_m > 0", |p| p.pwpf.time_constant;
     "pwpf.U_on", "1", 0.0, 1e3, "PWPF on threshold U_on > U_off", |p| p.pwpf.u_on;
@@ -309,7 +311,7 @@ impl ControllerParams {
     pub fn validate(&self) -> Result<(), ControlError> {
         for p in REAL_PARAMETERS {
             let v = (p.get)(self);
-            if v.is_nan() || (v.is_infinite() && p.max.is_finite()) || v < p.min || v > p.max {
+            if !v.is_finite() || v < p.min || v > p.max {
                 return Err(ControlError::OutOfRange {
                     name: p.name,
                     value: v,

@@ -7,6 +7,7 @@
 //! peak over 0.3 s about the body axis (0.3, 1, 0.5)/|.|, starting at t_c = 2 s.
 //! Feedforward estimate: M̂_c(t) = 0.8 M_c(t - 0.02 s).
 
+use attitude_controller::params::UNBOUNDED;
 use attitude_controller::{Controller, ControllerParams, Inputs, Mode};
 
 type V3 = [f64; 3];
@@ -137,11 +138,11 @@ fn run(mode: Mode, torque_limit: f64, dt: f64) -> Run {
 #[test]
 fn hybrid_impact_excursion_is_ten_times_smaller_than_standard_smc() {
     let dt = 1e-3;
-    let smc = run(Mode::Smc, f64::INFINITY, dt);
-    let hybrid = run(Mode::FfFtsmcEso, f64::INFINITY, dt);
+    let smc = run(Mode::Smc, UNBOUNDED, dt);
+    let hybrid = run(Mode::FfFtsmcEso, UNBOUNDED, dt);
     println!("unbounded torque, dt = 1 ms: impact excursion (deg) and peak torque (N m)");
     for mode in [Mode::Pd, Mode::Ftsmc, Mode::FtsmcEso, Mode::FfFtsmc] {
-        let r = run(mode, f64::INFINITY, dt);
+        let r = run(mode, UNBOUNDED, dt);
         println!(
             "  mode {} {:?}: {:.3e} deg, {:.1} N m",
             mode.index(),
@@ -177,7 +178,7 @@ fn hybrid_impact_excursion_is_ten_times_smaller_than_standard_smc() {
 #[test]
 fn twenty_newton_metre_limit_and_ten_millisecond_step_figures() {
     // Printed, not asserted against the paper (control.md: the advantage shrinks with limits).
-    for (limit, dt) in [(20.0, 1e-3), (f64::INFINITY, 1e-2), (20.0, 1e-2)] {
+    for (limit, dt) in [(20.0, 1e-3), (UNBOUNDED, 1e-2), (20.0, 1e-2)] {
         let smc = run(Mode::Smc, limit, dt);
         let hybrid = run(Mode::FfFtsmcEso, limit, dt);
         println!(
@@ -189,7 +190,7 @@ fn twenty_newton_metre_limit_and_ten_millisecond_step_figures() {
             smc.excursion_deg / hybrid.excursion_deg
         );
         assert!(smc.excursion_deg.is_finite() && hybrid.excursion_deg.is_finite());
-        if limit.is_finite() {
+        if limit < UNBOUNDED {
             assert!(smc.peak_torque <= limit && hybrid.peak_torque <= limit);
         }
     }
