@@ -389,8 +389,8 @@ impl ControllerParams {
                 strict(
                     name,
                     self.torque_max[i],
-                    self.torque_max[i].is_finite() && self.torque_max[i] > 0.0,
-                    "(0, inf) with pwpf.enabled",
+                    self.torque_max[i] > 0.0 && self.torque_max[i] < UNBOUNDED,
+                    "(0, 1e15) with pwpf.enabled",
                 )?;
             }
         }
