@@ -451,3 +451,161 @@ impl Controller {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::actuators::PwpfParams;
+    use crate::eso::EsoParams;
+
+    fn inputs() -> Inputs {
+        Inputs {
+            q: [0.999_95, 0.01, -0.002, 0.003],
+            w: [1e-3, -2e-3, 5e-4],
+            r: [0.01, -0.02, 0.03],
+            v: [0.0, 0.001, 0.0],
+            torque_est: [1.0, -4.0, 2.0],
+        }
+    }
+
+    #[test]
+    fn step_integrates_the_model_exchange_derivative() {
+        // With omega held and a mode whose torque does not use y2, the torque is constant over
+        // the step, so step() must equal a fine RK4 integration of derivatives(); the split at
+        // T (0.5 s inside the step) must not matter.
+        let params = ControllerParams {
+            mode: Mode::FfFtsmc,
+            eso: EsoParams {
+                switch_time: 0.5,
+                ..ControllerParams::default().eso
+            },
+            ..ControllerParams::default()
+        };
+        let x = inputs();
+        let mut a = Controller::new(params).unwrap();
+        a.initialise(&x).unwrap();
+        let mut b = a.clone();
+        a.step(0.3, 0.4, &x).unwrap();
+        let n = 4000;
+        let h = 0.4 / n as f64;
+        for k in 0..n {
+            let t = 0.3 + k as f64 * h;
+            let y0 = b.states();
+            let stage = |c: &mut Controller, y: &[f64; 6], tt: f64| {
+                c.set_states(y).unwrap();
+                c.derivatives(tt, &x).unwrap()
+            };
+            let add = |y: &[f64; 6], k: &[f64; 6], s: f64| {
+                std::array::from_fn::<f64, 6, _>(|i| y[i] + s * k[i])
+            };
+            let k1 = stage(&mut b, &y0, t);
+            let k2 = stage(&mut b, &add(&y0, &k1, 0.5 * h), t + 0.5 * h);
+            let k3 = stage(&mut b, &add(&y0, &k2, 0.5 * h), t + 0.5 * h);
+            let k4 = stage(&mut b, &add(&y0, &k3, h), t + h);
+            let y1 = std::array::from_fn::<f64, 6, _>(|i| {
+                y0[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            });
+            b.set_states(&y1).unwrap();
+        }
+        let (ya, yb) = (a.states(), b.states());
+        for i in 0..6 {
+            assert!(
+                (ya[i] - yb[i]).abs() <= 1e-7 * yb[i].abs().max(1e-3),
+                "state {i}: {} vs {}",
+                ya[i],
+                yb[i]
+            );
+        }
+        assert_eq!(a.next_time_event(0.3), Some(0.5));
+        assert_eq!(a.next_time_event(0.5), None);
+    }
+
+    #[test]
+    fn feedforward_and_observer_enter_only_in_their_modes() {
+        // Same state and inputs: the torque difference between modes 2 and 4 is exactly
+        // -K ⊙ M̂_c, and between 2 and 3 exactly -J y2.
+        let x = inputs();
+        let base = ControllerParams::default();
+        let mut c5 = Controller::new(base).unwrap();
+        c5.initialise(&x).unwrap();
+        c5.step(0.0, 0.05, &x).unwrap();
+        let y = c5.states();
+        let torque = |mode: Mode| {
+            let mut c = Controller::new(ControllerParams { mode, ..base }).unwrap();
+            c.initialise(&x).unwrap();
+            c.set_states(&y).unwrap();
+            c.outputs(0.05, &x).unwrap().torque
+        };
+        let (t2, t3, t4) = (
+            torque(Mode::Ftsmc),
+            torque(Mode::FtsmcEso),
+            torque(Mode::FfFtsmc),
+        );
+        for i in 0..3 {
+            assert!((t4[i] - t2[i] + x.torque_est[i]).abs() < 1e-9);
+            assert!(
+                (t3[i] - t2[i] + base.inertia[i] * y[3 + i]).abs() < 1e-9 * (1.0 + t3[i].abs())
+            );
+        }
+    }
+
+    #[test]
+    fn bad_inputs_and_modes_are_named_errors() {
+        let c = Controller::new(ControllerParams::default()).unwrap();
+        let mut x = inputs();
+        x.w[1] = f64::NAN;
+        assert_eq!(
+            c.outputs(0.0, &x),
+            Err(ControlError::NonFinite { name: "w" })
+        );
+        let mut x = inputs();
+        x.q = [0.5, 0.0, 0.0, 0.0];
+        assert!(matches!(
+            c.outputs(0.0, &x),
+            Err(ControlError::NotUnitQuaternion { name: "q", .. })
+        ));
+        assert!(matches!(
+            Mode::from_index(6),
+            Err(ControlError::OutOfRange { name: "mode", .. })
+        ));
+        let mut c = c;
+        assert!(matches!(
+            c.step(0.0, 0.0, &inputs()),
+            Err(ControlError::OutOfRange { name: "dt", .. })
+        ));
+        assert!(c.set_states(&[0.0; 5]).is_err());
+        let pwpf = ControllerParams {
+            pwpf: PwpfParams {
+                enabled: true,
+                ..ControllerParams::default().pwpf
+            },
+            torque_max: Vector3::repeat(20.0),
+            ..ControllerParams::default()
+        };
+        let c = Controller::new(pwpf).unwrap();
+        assert!(matches!(
+            c.derivatives(0.0, &inputs()),
+            Err(ControlError::Invalid {
+                name: "pwpf.enabled",
+                ..
+            })
+        ));
+    }
+
+    #[test]
+    fn limits_clip_and_flag_saturation() {
+        let params = ControllerParams {
+            torque_max: Vector3::repeat(0.5),
+            force_max: Vector3::repeat(1e-3),
+            ..ControllerParams::default()
+        };
+        let c = Controller::new(params).unwrap();
+        let o = c.outputs(12.0, &inputs()).unwrap();
+        assert!(o.saturated);
+        assert!(o.torque.iter().all(|t| t.abs() <= 0.5));
+        assert!(o.force.iter().all(|f| f.abs() <= 1e-3));
+        // The error outputs: e_i = 2 q_i in degrees for a positive q0.
+        let n = inputs().q.iter().map(|x| x * x).sum::<f64>().sqrt();
+        assert!((o.att_err_deg[0] - (2.0 * 0.01 / n).to_degrees()).abs() < 1e-12);
+    }
+}
