@@ -1,0 +1,76 @@
+//! Contact between the net and a rigid target (`design/net-physics.md` section 5).
+//!
+//! One concept per module:
+//! - [`law`]: the normal force `F_n = K_c δ^1.5 + C_c δ̇` with selectable hysteretic damping
+//!   (Hunt-Crossley, Lankarani-Nikravesh, Flores) and the Hertz stiffness helper;
+//! - [`friction`]: regularised Coulomb friction (`μ`, slip threshold `v_s`);
+//! - [`shape`]: target shapes (analytic sphere; box, cylinder, convex mesh through parry3d-f64);
+//! - [`broad_phase`]: element bounding boxes against the target's bounding sphere;
+//!
+//! Failures are values: [`ContactError`] names the variable and the reason.
+
+pub mod broad_phase;
+pub mod friction;
+pub mod law;
+pub mod shape;
+
+use std::fmt;
+
+/// Why a contact computation refused to go on.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ContactError {
+    /// A parameter is out of its domain.
+    InvalidParameter {
+        /// The parameter's name, as the FMU exposes it.
+        name: &'static str,
+        /// What is wrong with its value.
+        reason: String,
+    },
+    /// A net point went deeper into the target than the stated limit: the step was too long
+    /// for the approach speed (the point tunnelled), or the contact is far too soft.
+    Tunnelling {
+        /// Element index.
+        element: usize,
+        /// Sample point index within the element.
+        point: usize,
+        /// Penetration reached (m).
+        penetration: f64,
+        /// The limit (m).
+        limit: f64,
+    },
+    /// Newton's method on the coupled system did not converge.
+    NewtonDivergence {
+        /// Iterations done.
+        iterations: usize,
+        /// Residual norm at the last iteration.
+        residual: f64,
+        /// What went wrong (non-finite residual, no convergence, ...).
+        reason: String,
+    },
+}
+
+impl ContactError {
+    pub(crate) fn invalid(name: &'static str, reason: String) -> Self {
+        Self::InvalidParameter { name, reason }
+    }
+}
+
+impl fmt::Display for ContactError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::InvalidParameter { name, reason } => write!(f, "{name}: {reason}"),
+            Self::Tunnelling { element, point, penetration, limit } => write!(
+                f,
+                "contact.max_penetration: point {point} of element {element} is {penetration:.4e} m \
+                 inside the target, beyond the limit {limit:.4e} m (tunnelling: shorten the step \
+                 or stiffen the contact)"
+            ),
+            Self::NewtonDivergence { iterations, residual, reason } => write!(
+                f,
+                "newton: no convergence after {iterations} iterations (residual {residual:.3e}): {reason}"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for ContactError {}
