@@ -3,10 +3,15 @@
 //! octagonal pocket, constraints, loads, and the static and generalized-alpha solvers on a fixed
 //! sparsity pattern.
 
+pub mod assembly;
+pub mod constraints;
 pub mod element;
 pub mod error;
+pub mod loads;
 pub mod material;
 pub mod mesh;
+pub mod net;
 pub mod shape;
+pub mod system;
 
 pub use error::AncfError;
