@@ -24,3 +24,5 @@ pub mod smc;
 pub use control_error::ControlError;
 pub use controller::{Controller, Inputs, Mode, Outputs};
 pub use params::ControllerParams;
+pub mod fmi_binding;
+netpocket_fmi::export_fmi2!(crate::fmi_binding::AttitudeController);
