@@ -1,311 +1,244 @@
-//! FMI binding of the AttitudeController (placeholder behind the final variable names of
-//! `system.md`): a PD attitude law and a PD position law, algebraic (no continuous states),
-//! exported for co-simulation and model exchange.
+//! FMI 2.0 binding of the AttitudeController (co-simulation and model exchange), thin: it
+//! declares the variables of `system.md` and every parameter of [`crate::params`], and maps
+//! them onto [`Controller`]. No control law lives here.
 //!
-//! - Error quaternion `q_e = q_d* (x) q`, sign chosen so that `q_e0 >= 0`.
-//! - Torque (body frame, N m): `u = -Kp q_e,v - Kd w - ff_gain torque_est`.
-//! - Force (inertial, N): `F = -Kp_r (r - r_ref) - Kd_r v`.
-//! - Attitude error per axis (deg): `e_i = 2 sign(q_e0) q_e,i`, in degrees; the angle
-//!   `2 acos(|q_e0|)` in degrees.
+//! - Inputs `q[1..4]`, `w[1..3]`, `r[1..3]`, `v[1..3]`, `torque_est[1..3]`; outputs
+//!   `torque[1..3]`, `force[1..3]`, `S[1..3]`, `d_hat[1..3]`, `att_err_deg[1..3]`,
+//!   `att_err_angle_deg`, `saturated`; Integer parameter `mode`; the Real and Boolean
+//!   parameters of [`REAL_PARAMETERS`] and [`BOOLEAN_PARAMETERS`] with their units and ranges.
+//! - Outputs are evaluated from the current inputs and state when read (direct feedthrough).
+//! - Co-simulation: `fmi2DoStep` is [`Controller::step`]. Model exchange: six continuous
+//!   states `eso.y1[1..3]` (rad/s), `eso.y2[1..3]` (rad/s2), the time event T, one event
+//!   indicator (the error-sign hysteresis).
 
+use std::borrow::Cow;
+use std::cell::Cell;
 use std::sync::OnceLock;
 
 use netpocket_fmi::{
-    InstantiateContext, Model, ModelDescription, ScalarVariable, StateError, StateReader,
-    StateWriter, StepOutcome,
+    Causality, EventUpdate, Initial, InstantiateContext, Model, ModelDescription, RealAttributes,
+    ScalarVariable, StateError, StateReader, StateWriter, StepOutcome, TypedAttributes, Unit,
+    Variability,
 };
+
+use crate::actuators::PwpfState;
+use crate::controller::{Controller, Inputs, Mode, Outputs};
+use crate::params::{ControllerParams, BOOLEAN_PARAMETERS, REAL_PARAMETERS};
 
 /// Value references.
 pub mod vr {
-    /// `q[1..4]` input.
+    /// Real `q[1..4]`.
     pub const Q: u32 = 0;
-    /// `w[1..3]` input, rad/s.
+    /// Real `w[1..3]`.
     pub const W: u32 = 4;
-    /// `r[1..3]` input, m.
+    /// Real `r[1..3]`.
     pub const R: u32 = 7;
-    /// `v[1..3]` input, m/s.
+    /// Real `v[1..3]`.
     pub const V: u32 = 10;
-    /// `torque_est[1..3]` input, N m.
+    /// Real `torque_est[1..3]`.
     pub const TORQUE_EST: u32 = 13;
-    /// `torque[1..3]` output, N m.
+    /// Real `torque[1..3]`.
     pub const TORQUE: u32 = 20;
-    /// `force[1..3]` output, N.
+    /// Real `force[1..3]`.
     pub const FORCE: u32 = 23;
-    /// `att_err_deg[1..3]` output, deg.
-    pub const ATT_ERR: u32 = 26;
-    /// `att_err_angle_deg` output, deg.
-    pub const ATT_ANGLE: u32 = 29;
-    /// `Kp`, N m.
-    pub const KP: u32 = 100;
-    /// `Kd`, N m s/rad.
-    pub const KD: u32 = 101;
-    /// `Kp_r`, N/m.
-    pub const KP_R: u32 = 102;
-    /// `Kd_r`, N s/m.
-    pub const KD_R: u32 = 103;
-    /// `q_d[1..4]`.
-    pub const Q_D: u32 = 104;
-    /// `r_ref[1..3]`, m.
-    pub const R_REF: u32 = 108;
-    /// `ff_gain`.
-    pub const FF_GAIN: u32 = 111;
+    /// Real `S[1..3]`.
+    pub const S: u32 = 26;
+    /// Real `d_hat[1..3]`.
+    pub const D_HAT: u32 = 29;
+    /// Real `att_err_deg[1..3]`.
+    pub const ATT_ERR_DEG: u32 = 32;
+    /// Real `att_err_angle_deg`.
+    pub const ATT_ERR_ANGLE_DEG: u32 = 35;
+    /// Real states `eso.y1[1..3]`, `eso.y2[1..3]`.
+    pub const STATES: u32 = 40;
+    /// Real derivatives `der(eso.y1[1..3])`, `der(eso.y2[1..3])`.
+    pub const DERIVATIVES: u32 = 46;
+    /// Real parameters: `PARAMETERS + i` is `REAL_PARAMETERS[i]`.
+    pub const PARAMETERS: u32 = 100;
+    /// Integer `mode`.
+    pub const MODE: u32 = 0;
+    /// Boolean `saturated`.
+    pub const SATURATED: u32 = 0;
+    /// Boolean parameters: `BOOLEANS + i` is `BOOLEAN_PARAMETERS[i]`.
+    pub const BOOLEANS: u32 = 1;
 }
 
-/// Gains and references of the PD laws.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PdParams {
-    /// Attitude proportional gain, N m (per unit quaternion vector part).
-    pub kp: f64,
-    /// Attitude derivative gain, N m s/rad.
-    pub kd: f64,
-    /// Position proportional gain, N/m.
-    pub kp_r: f64,
-    /// Position derivative gain, N s/m.
-    pub kd_r: f64,
-    /// Desired attitude (Hamilton, scalar first).
-    pub q_d: [f64; 4],
-    /// Reference position, m.
-    pub r_ref: [f64; 3],
-    /// Gain on the collision torque estimate (0: pure PD).
-    pub ff_gain: f64,
-}
+const STATE_NAMES: [&str; 6] = [
+    "eso.y1[1]",
+    "eso.y1[2]",
+    "eso.y1[3]",
+    "eso.y2[1]",
+    "eso.y2[2]",
+    "eso.y2[3]",
+];
 
-/// Inputs of the controller.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PdInputs {
-    /// Attitude.
-    pub q: [f64; 4],
-    /// Body rates, rad/s.
-    pub w: [f64; 3],
-    /// Position, m.
-    pub r: [f64; 3],
-    /// Velocity, m/s.
-    pub v: [f64; 3],
-    /// Collision torque estimate, N m, body.
-    pub torque_est: [f64; 3],
-}
-
-/// Outputs of the controller.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PdOutputs {
-    /// Torque command, N m, body.
-    pub torque: [f64; 3],
-    /// Force command, N, inertial.
-    pub force: [f64; 3],
-    /// Small-angle attitude error per axis, deg.
-    pub att_err_deg: [f64; 3],
-    /// Attitude error angle, deg.
-    pub att_err_angle_deg: f64,
-}
-
-/// Error quaternion `q_d* (x) q` with `q_e0 >= 0`.
-pub fn error_quaternion(q_d: [f64; 4], q: [f64; 4]) -> [f64; 4] {
-    let [a0, a1, a2, a3] = [q_d[0], -q_d[1], -q_d[2], -q_d[3]];
-    let [b0, b1, b2, b3] = q;
-    let e = [
-        a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
-        a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
-        a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
-        a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0,
-    ];
-    if e[0] < 0.0 {
-        e.map(|x| -x)
+fn fmi_unit(unit: &str) -> &str {
+    if unit == "1" {
+        ""
     } else {
-        e
+        unit
     }
-}
-
-/// The PD laws.
-pub fn pd_law(p: &PdParams, u: &PdInputs) -> PdOutputs {
-    let qe = error_quaternion(p.q_d, u.q);
-    let torque = [0, 1, 2].map(|i| -p.kp * qe[i + 1] - p.kd * u.w[i] - p.ff_gain * u.torque_est[i]);
-    let force = [0, 1, 2].map(|i| -p.kp_r * (u.r[i] - p.r_ref[i]) - p.kd_r * u.v[i]);
-    // q_e0 >= 0 already, so sign(q_e0) = 1.
-    let att_err_deg = [0, 1, 2].map(|i| (2.0 * qe[i + 1]).to_degrees());
-    let att_err_angle_deg = (2.0 * qe[0].clamp(-1.0, 1.0).acos()).to_degrees();
-    PdOutputs {
-        torque,
-        force,
-        att_err_deg,
-        att_err_angle_deg,
-    }
-}
-
-/// The AttitudeController FMU model (placeholder: PD).
-#[derive(Debug, Clone, PartialEq)]
-pub struct AttitudeController {
-    params: PdParams,
-    inputs: PdInputs,
-}
-
-fn arr(name: &str, n: usize) -> impl Iterator<Item = (u32, String)> + '_ {
-    (1..=n).map(move |i| (i as u32 - 1, format!("{name}[{i}]")))
 }
 
 fn build_description() -> ModelDescription {
+    let d = ControllerParams::default();
     let mut b = ModelDescription::builder("AttitudeController", "AttitudeController")
-        .description("AttitudeController (placeholder): PD attitude and position laws")
+        .description("Attitude and tow controller of the netted-pocket spacecraft: collision feedforward, fixed-time ESO and fast terminal sliding mode control (mode 5, the paper's hybrid), with FTSMC, SMC and PD baselines, per-axis limits, PWPF, tow guidance and position PD")
         .model_exchange(true)
-        .default_experiment(0.0, 20.0, 0.01);
-    let inputs: [(&str, u32, usize, &str, &str, f64); 5] = [
-        (
-            "q",
-            vr::Q,
-            4,
-            "",
-            "measured attitude quaternion (Hamilton, scalar first, body to inertial)",
-            0.0,
-        ),
-        ("w", vr::W, 3, "rad/s", "measured body rates", 0.0),
-        ("r", vr::R, 3, "m", "measured position, inertial", 0.0),
-        ("v", vr::V, 3, "m/s", "measured velocity, inertial", 0.0),
-        (
-            "torque_est",
-            vr::TORQUE_EST,
-            3,
-            "N.m",
-            "collision torque estimate, body frame",
-            0.0,
-        ),
+        .event_indicators(1)
+        .default_experiment(0.0, 20.0, 1e-3)
+        .unit(Unit::si("1/s2", [0, 0, -2, 0, 0, 0, 0, 0]))
+        .unit(Unit::si("rad/s2", [0, 0, -2, 0, 0, 0, 0, 1]))
+        .unit(Unit::si("rad/s3", [0, 0, -3, 0, 0, 0, 0, 1]))
+        .unit(Unit::si("N.m/s", [1, 2, -3, 0, 0, 0, 0, 0]))
+        .unit(Unit::si("N.m.s", [1, 2, -1, 0, 0, 0, 0, 0]));
+    let inputs: [(&str, u32, &[f64], &str, &str); 5] = [
+        ("q", vr::Q, &[1.0, 0.0, 0.0, 0.0], "", "spacecraft attitude quaternion (Hamilton, scalar first, body to inertial)"),
+        ("w", vr::W, &[0.0; 3], "rad/s", "spacecraft body rates"),
+        ("r", vr::R, &[0.0; 3], "m", "spacecraft position, inertial"),
+        ("v", vr::V, &[0.0; 3], "m/s", "spacecraft velocity, inertial"),
+        ("torque_est", vr::TORQUE_EST, &[0.0; 3], "N.m", "model-based collision torque estimate on the spacecraft, body frame, about its centre of mass"),
     ];
-    let mut input_names = Vec::new();
-    for (name, base, n, unit, desc, start) in inputs {
-        for (i, nm) in arr(name, n) {
-            let s = if name == "q" && i == 0 { 1.0 } else { start };
-            b = b.variable(ScalarVariable::real_input(&nm, base + i, s, unit, desc));
-            input_names.push(nm);
+    for (name, base, starts, unit, desc) in inputs {
+        for (i, s) in starts.iter().enumerate() {
+            let n = format!("{name}[{}]", i + 1);
+            b = b.variable(ScalarVariable::real_input(
+                &n,
+                base + i as u32,
+                *s,
+                unit,
+                desc,
+            ));
         }
     }
-    let names = |p: &str| -> Vec<String> {
-        input_names
-            .iter()
-            .filter(|n| n.starts_with(&format!("{p}[")))
-            .cloned()
-            .collect()
-    };
-    let att: Vec<String> = [names("q"), names("w"), names("torque_est")].concat();
-    let pos: Vec<String> = [names("r"), names("v")].concat();
-    let qn: Vec<String> = names("q");
-    let mut deps: Vec<(String, Vec<String>)> = Vec::new();
-    for (i, nm) in arr("torque", 3) {
-        b = b.variable(ScalarVariable::real_output(
-            &nm,
-            vr::TORQUE + i,
+    let outputs: [(&str, u32, usize, &str, &str); 5] = [
+        (
+            "torque",
+            vr::TORQUE,
+            3,
             "N.m",
-            "torque command, body frame",
-        ));
-        deps.push((nm, att.clone()));
-    }
-    for (i, nm) in arr("force", 3) {
-        b = b.variable(ScalarVariable::real_output(
-            &nm,
-            vr::FORCE + i,
+            "control torque on the spacecraft, body frame",
+        ),
+        (
+            "force",
+            vr::FORCE,
+            3,
             "N",
-            "force command, inertial frame",
-        ));
-        deps.push((nm, pos.clone()));
-    }
-    for (i, nm) in arr("att_err_deg", 3) {
-        b = b.variable(ScalarVariable::real_output(
-            &nm,
-            vr::ATT_ERR + i,
+            "control force on the spacecraft, inertial frame",
+        ),
+        (
+            "S",
+            vr::S,
+            3,
+            "rad/s",
+            "sliding variable (FTSMC surface; standard SMC s in mode 1)",
+        ),
+        (
+            "d_hat",
+            vr::D_HAT,
+            3,
+            "N.m",
+            "observer disturbance estimate J y2, body frame",
+        ),
+        (
+            "att_err_deg",
+            vr::ATT_ERR_DEG,
+            3,
             "deg",
             "small-angle attitude error 2 sign(q_e0) q_e,i",
-        ));
-        deps.push((nm, qn.clone()));
+        ),
+    ];
+    for (name, base, n, unit, desc) in outputs {
+        for i in 0..n {
+            let nm = format!("{name}[{}]", i + 1);
+            b = b.variable(ScalarVariable::real_output(
+                &nm,
+                base + i as u32,
+                unit,
+                desc,
+            ));
+        }
     }
     b = b.variable(ScalarVariable::real_output(
         "att_err_angle_deg",
-        vr::ATT_ANGLE,
+        vr::ATT_ERR_ANGLE_DEG,
         "deg",
-        "attitude error angle 2 acos|q_e0|",
+        "attitude error rotation angle",
     ));
-    deps.push(("att_err_angle_deg".into(), qn.clone()));
-    for (o, d) in &deps {
-        let refs: Vec<&str> = d.iter().map(String::as_str).collect();
-        b = b.output_dependencies(o, &refs);
+    b = b.variable(ScalarVariable::boolean_output(
+        "saturated",
+        vr::SATURATED,
+        "a torque or force limit clipped the command",
+    ));
+    let state_units = ["rad/s", "rad/s", "rad/s", "rad/s2", "rad/s2", "rad/s2"];
+    for (i, n) in STATE_NAMES.iter().enumerate() {
+        let what = if i < 3 {
+            "observer estimate y1 of the body rate"
+        } else {
+            "observer estimate y2 of the residual angular acceleration"
+        };
+        b = b.variable(ScalarVariable::custom(
+            n,
+            vr::STATES + i as u32,
+            Causality::Local,
+            Variability::Continuous,
+            Some(Initial::Calculated),
+            TypedAttributes::Real(RealAttributes {
+                unit: Some(state_units[i].to_string()),
+                ..RealAttributes::default()
+            }),
+            what,
+        ));
     }
-    b = b
-        .variable(
-            ScalarVariable::real_parameter(
-                "Kp",
-                vr::KP,
-                500.0,
-                "N.m",
-                "attitude proportional gain",
-            )
-            .min(0.0)
-            .tunable(),
-        )
-        .variable(
-            ScalarVariable::real_parameter(
-                "Kd",
-                vr::KD,
-                3000.0,
-                "N.m.s/rad",
-                "attitude derivative gain",
-            )
-            .min(0.0)
-            .tunable(),
-        )
-        .variable(
-            ScalarVariable::real_parameter(
-                "Kp_r",
-                vr::KP_R,
-                50.0,
-                "N/m",
-                "position proportional gain",
-            )
-            .min(0.0)
-            .tunable(),
-        )
-        .variable(
-            ScalarVariable::real_parameter(
-                "Kd_r",
-                vr::KD_R,
-                500.0,
-                "N.s/m",
-                "position derivative gain",
-            )
-            .min(0.0)
-            .tunable(),
-        );
-    for (i, nm) in arr("q_d", 4) {
-        b = b.variable(
-            ScalarVariable::real_parameter(
-                &nm,
-                vr::Q_D + i,
-                if i == 0 { 1.0 } else { 0.0 },
-                "",
-                "desired attitude quaternion",
-            )
-            .tunable(),
-        );
-    }
-    for (i, nm) in arr("r_ref", 3) {
-        b = b.variable(
-            ScalarVariable::real_parameter(
-                &nm,
-                vr::R_REF + i,
-                0.0,
-                "m",
-                "reference position, inertial",
-            )
-            .tunable(),
-        );
+    let der_units = ["rad/s2", "rad/s2", "rad/s2", "rad/s3", "rad/s3", "rad/s3"];
+    for (i, n) in STATE_NAMES.iter().enumerate() {
+        let der = format!("der({n})");
+        b = b.variable(ScalarVariable::real_local(
+            &der,
+            vr::DERIVATIVES + i as u32,
+            der_units[i],
+            "observer state derivative",
+        ));
+        b = b.continuous_state(n, &der);
     }
     b = b.variable(
-        ScalarVariable::real_parameter(
-            "ff_gain",
-            vr::FF_GAIN,
-            0.0,
-            "",
-            "gain on the collision torque estimate (0: pure PD)",
-        )
-        .tunable(),
+        ScalarVariable::integer_parameter("mode", vr::MODE, d.mode.index(), "control law: 0 PD, 1 standard SMC, 2 FTSMC, 3 FTSMC + ESO, 4 FF + FTSMC, 5 FF + FTSMC + ESO (the paper)")
+            .min(0.0)
+            .max(5.0),
     );
+    for (i, p) in REAL_PARAMETERS.iter().enumerate() {
+        b = b.variable(
+            ScalarVariable::real_parameter(
+                p.name,
+                vr::PARAMETERS + i as u32,
+                (p.get)(&d),
+                fmi_unit(p.unit),
+                p.description,
+            )
+            .min(p.min)
+            .max(p.max),
+        );
+    }
+    for (i, p) in BOOLEAN_PARAMETERS.iter().enumerate() {
+        b = b.variable(ScalarVariable::boolean_parameter(
+            p.name,
+            vr::BOOLEANS + i as u32,
+            (p.get)(&d),
+            p.description,
+        ));
+    }
     b.build()
         .expect("AttitudeController description is valid (unit-tested)")
+}
+
+/// The AttitudeController FMU model.
+#[derive(Debug, Clone)]
+pub struct AttitudeController {
+    params: ControllerParams,
+    inputs: Inputs,
+    controller: Option<Controller>,
+    time: f64,
+    cache: Cell<Option<Outputs>>,
 }
 
 fn idx(v: u32, base: u32, n: u32) -> Option<usize> {
@@ -313,9 +246,54 @@ fn idx(v: u32, base: u32, n: u32) -> Option<usize> {
 }
 
 impl AttitudeController {
-    /// The outputs for the current inputs and parameters.
-    pub fn outputs(&self) -> PdOutputs {
-        pd_law(&self.params, &self.inputs)
+    fn input_slot(&mut self, v: u32) -> Option<&mut f64> {
+        let i = &mut self.inputs;
+        if let Some(k) = idx(v, vr::Q, 4) {
+            Some(&mut i.q[k])
+        } else if let Some(k) = idx(v, vr::W, 3) {
+            Some(&mut i.w[k])
+        } else if let Some(k) = idx(v, vr::R, 3) {
+            Some(&mut i.r[k])
+        } else if let Some(k) = idx(v, vr::V, 3) {
+            Some(&mut i.v[k])
+        } else if let Some(k) = idx(v, vr::TORQUE_EST, 3) {
+            Some(&mut i.torque_est[k])
+        } else {
+            None
+        }
+    }
+
+    /// The live controller, or before `fmi2ExitInitializationMode` one built and initialised
+    /// from the current parameters and inputs (initial unknowns may be read in
+    /// initialisation mode).
+    fn controller(&self) -> Result<Cow<'_, Controller>, String> {
+        match &self.controller {
+            Some(c) => Ok(Cow::Borrowed(c)),
+            None => {
+                let mut c = Controller::new(self.params).map_err(|e| e.to_string())?;
+                c.initialise(&self.inputs).map_err(|e| e.to_string())?;
+                Ok(Cow::Owned(c))
+            }
+        }
+    }
+
+    fn outputs(&self) -> Result<Outputs, String> {
+        if let Some(o) = self.cache.get() {
+            return Ok(o);
+        }
+        let o = self
+            .controller()?
+            .outputs(self.time, &self.inputs)
+            .map_err(|e| e.to_string())?;
+        self.cache.set(Some(o));
+        Ok(o)
+    }
+
+    fn controller_mut(&mut self) -> Result<&mut Controller, String> {
+        self.cache.set(None);
+        self.controller.as_mut().ok_or_else(|| {
+            "the controller is not initialised (call fmi2ExitInitializationMode first)".to_string()
+        })
     }
 }
 
@@ -327,211 +305,406 @@ impl Model for AttitudeController {
 
     fn instantiate(_ctx: &InstantiateContext) -> Result<Self, String> {
         Ok(AttitudeController {
-            params: PdParams {
-                kp: 0.0,
-                kd: 0.0,
-                kp_r: 0.0,
-                kd_r: 0.0,
-                q_d: [1.0, 0.0, 0.0, 0.0],
-                r_ref: [0.0; 3],
-                ff_gain: 0.0,
-            },
-            inputs: PdInputs {
-                q: [1.0, 0.0, 0.0, 0.0],
-                w: [0.0; 3],
-                r: [0.0; 3],
-                v: [0.0; 3],
-                torque_est: [0.0; 3],
-            },
+            params: ControllerParams::default(),
+            inputs: Inputs::default(),
+            controller: None,
+            time: 0.0,
+            cache: Cell::new(None),
         })
     }
 
     fn get_real(&self, v: u32) -> Result<f64, String> {
-        let (p, u) = (&self.params, &self.inputs);
-        if let Some(i) = idx(v, vr::TORQUE, 3) {
-            return Ok(self.outputs().torque[i]);
+        let i = &self.inputs;
+        if let Some(k) = idx(v, vr::Q, 4) {
+            return Ok(i.q[k]);
         }
-        if let Some(i) = idx(v, vr::FORCE, 3) {
-            return Ok(self.outputs().force[i]);
-        }
-        if let Some(i) = idx(v, vr::ATT_ERR, 3) {
-            return Ok(self.outputs().att_err_deg[i]);
-        }
-        if v == vr::ATT_ANGLE {
-            return Ok(self.outputs().att_err_angle_deg);
-        }
-        Ok(match v {
-            vr::KP => p.kp,
-            vr::KD => p.kd,
-            vr::KP_R => p.kp_r,
-            vr::KD_R => p.kd_r,
-            vr::FF_GAIN => p.ff_gain,
-            _ => {
-                if let Some(i) = idx(v, vr::Q, 4) {
-                    u.q[i]
-                } else if let Some(i) = idx(v, vr::W, 3) {
-                    u.w[i]
-                } else if let Some(i) = idx(v, vr::R, 3) {
-                    u.r[i]
-                } else if let Some(i) = idx(v, vr::V, 3) {
-                    u.v[i]
-                } else if let Some(i) = idx(v, vr::TORQUE_EST, 3) {
-                    u.torque_est[i]
-                } else if let Some(i) = idx(v, vr::Q_D, 4) {
-                    p.q_d[i]
-                } else if let Some(i) = idx(v, vr::R_REF, 3) {
-                    p.r_ref[i]
-                } else {
-                    return Err(format!("no Real variable {v}"));
-                }
+        for (base, arr) in [
+            (vr::W, &i.w),
+            (vr::R, &i.r),
+            (vr::V, &i.v),
+            (vr::TORQUE_EST, &i.torque_est),
+        ] {
+            if let Some(k) = idx(v, base, 3) {
+                return Ok(arr[k]);
             }
-        })
+        }
+        if let Some(k) = idx(v, vr::PARAMETERS, REAL_PARAMETERS.len() as u32) {
+            return Ok((REAL_PARAMETERS[k].get)(&self.params));
+        }
+        if let Some(k) = idx(v, vr::STATES, 6) {
+            return Ok(self.controller()?.states()[k]);
+        }
+        if let Some(k) = idx(v, vr::DERIVATIVES, 6) {
+            return Ok(self
+                .controller()?
+                .derivatives(self.time, &self.inputs)
+                .map_err(|e| e.to_string())?[k]);
+        }
+        let o = self.outputs()?;
+        let x = if let Some(k) = idx(v, vr::TORQUE, 3) {
+            o.torque[k]
+        } else if let Some(k) = idx(v, vr::FORCE, 3) {
+            o.force[k]
+        } else if let Some(k) = idx(v, vr::S, 3) {
+            o.s[k]
+        } else if let Some(k) = idx(v, vr::D_HAT, 3) {
+            o.d_hat[k]
+        } else if let Some(k) = idx(v, vr::ATT_ERR_DEG, 3) {
+            o.att_err_deg[k]
+        } else if v == vr::ATT_ERR_ANGLE_DEG {
+            o.att_err_angle_deg
+        } else {
+            return Err(format!("no Real variable with value reference {v}"));
+        };
+        Ok(x)
     }
 
-    fn set_real(&mut self, v: u32, x: f64) -> Result<(), String> {
-        let (p, u) = (&mut self.params, &mut self.inputs);
-        match v {
-            vr::KP => p.kp = x,
-            vr::KD => p.kd = x,
-            vr::KP_R => p.kp_r = x,
-            vr::KD_R => p.kd_r = x,
-            vr::FF_GAIN => p.ff_gain = x,
-            _ => {
-                if let Some(i) = idx(v, vr::Q, 4) {
-                    u.q[i] = x;
-                } else if let Some(i) = idx(v, vr::W, 3) {
-                    u.w[i] = x;
-                } else if let Some(i) = idx(v, vr::R, 3) {
-                    u.r[i] = x;
-                } else if let Some(i) = idx(v, vr::V, 3) {
-                    u.v[i] = x;
-                } else if let Some(i) = idx(v, vr::TORQUE_EST, 3) {
-                    u.torque_est[i] = x;
-                } else if let Some(i) = idx(v, vr::Q_D, 4) {
-                    p.q_d[i] = x;
-                } else if let Some(i) = idx(v, vr::R_REF, 3) {
-                    p.r_ref[i] = x;
-                } else {
-                    return Err(format!("no settable Real variable {v}"));
-                }
-            }
+    fn set_real(&mut self, v: u32, value: f64) -> Result<(), String> {
+        self.cache.set(None);
+        if let Some(slot) = self.input_slot(v) {
+            *slot = value;
+            return Ok(());
         }
+        if let Some(k) = idx(v, vr::PARAMETERS, REAL_PARAMETERS.len() as u32) {
+            let p = &REAL_PARAMETERS[k];
+            if value < p.min || value > p.max {
+                return Err(format!(
+                    "{} = {value} is outside [{}, {}]",
+                    p.name, p.min, p.max
+                ));
+            }
+            (p.set)(&mut self.params, value);
+            return Ok(());
+        }
+        Err(format!(
+            "no settable Real variable with value reference {v}"
+        ))
+    }
+
+    fn get_integer(&self, v: u32) -> Result<i32, String> {
+        match v {
+            vr::MODE => Ok(self.params.mode.index()),
+            _ => Err(format!("no Integer variable with value reference {v}")),
+        }
+    }
+
+    fn set_integer(&mut self, v: u32, value: i32) -> Result<(), String> {
+        match v {
+            vr::MODE => {
+                self.params.mode = Mode::from_index(value).map_err(|e| e.to_string())?;
+                self.cache.set(None);
+                Ok(())
+            }
+            _ => Err(format!(
+                "no settable Integer variable with value reference {v}"
+            )),
+        }
+    }
+
+    fn get_boolean(&self, v: u32) -> Result<bool, String> {
+        if v == vr::SATURATED {
+            return Ok(self.outputs()?.saturated);
+        }
+        match idx(v, vr::BOOLEANS, BOOLEAN_PARAMETERS.len() as u32) {
+            Some(k) => Ok((BOOLEAN_PARAMETERS[k].get)(&self.params)),
+            None => Err(format!("no Boolean variable with value reference {v}")),
+        }
+    }
+
+    fn set_boolean(&mut self, v: u32, value: bool) -> Result<(), String> {
+        match idx(v, vr::BOOLEANS, BOOLEAN_PARAMETERS.len() as u32) {
+            Some(k) => {
+                (BOOLEAN_PARAMETERS[k].set)(&mut self.params, value);
+                self.cache.set(None);
+                Ok(())
+            }
+            None => Err(format!(
+                "no settable Boolean variable with value reference {v}"
+            )),
+        }
+    }
+
+    fn setup_experiment(
+        &mut self,
+        start_time: f64,
+        _stop: Option<f64>,
+        _tol: Option<f64>,
+    ) -> Result<(), String> {
+        self.time = start_time;
+        self.cache.set(None);
         Ok(())
     }
 
     fn exit_initialization(&mut self) -> Result<(), String> {
-        let n: f64 = self.params.q_d.iter().map(|x| x * x).sum::<f64>().sqrt();
-        if (n - 1.0).abs() > 1e-6 {
-            return Err(format!("q_d has norm {n}, must be a unit quaternion"));
-        }
+        let mut c = Controller::new(self.params).map_err(|e| e.to_string())?;
+        c.initialise(&self.inputs).map_err(|e| e.to_string())?;
+        self.controller = Some(c);
+        self.cache.set(None);
         Ok(())
     }
 
-    fn do_step(&mut self, _t: f64, _h: f64) -> StepOutcome {
-        // Algebraic laws: outputs follow the inputs, nothing to integrate.
-        StepOutcome::Completed
+    fn do_step(&mut self, t: f64, h: f64) -> StepOutcome {
+        let inputs = self.inputs;
+        let result = match self.controller_mut() {
+            Ok(c) => c.step(t, h, &inputs).map_err(|e| e.to_string()),
+            Err(e) => Err(e),
+        };
+        match result {
+            Ok(_) => {
+                self.time = t + h;
+                StepOutcome::Completed
+            }
+            Err(e) => StepOutcome::Error(e),
+        }
     }
 
     fn write_state(&self, w: &mut StateWriter) {
-        let p = &self.params;
-        for x in [p.kp, p.kd, p.kp_r, p.kd_r, p.ff_gain] {
-            w.f64(x);
+        for p in REAL_PARAMETERS {
+            w.f64((p.get)(&self.params));
         }
-        w.f64_slice(&p.q_d);
-        w.f64_slice(&p.r_ref);
-        let u = &self.inputs;
-        w.f64_slice(&u.q);
-        w.f64_slice(&u.w);
-        w.f64_slice(&u.r);
-        w.f64_slice(&u.v);
-        w.f64_slice(&u.torque_est);
+        for p in BOOLEAN_PARAMETERS {
+            w.bool((p.get)(&self.params));
+        }
+        w.i32(self.params.mode.index());
+        let i = &self.inputs;
+        for x in
+            i.q.iter()
+                .chain(&i.w)
+                .chain(&i.r)
+                .chain(&i.v)
+                .chain(&i.torque_est)
+        {
+            w.f64(*x);
+        }
+        w.f64(self.time);
+        w.bool(self.controller.is_some());
+        if let Some(c) = &self.controller {
+            w.f64_slice(&c.states());
+            let (sigma, pwpf, initialised) = c.discrete_state();
+            w.f64(sigma);
+            w.f64_slice(pwpf.filter.as_slice());
+            w.f64_slice(pwpf.output.as_slice());
+            w.f64_slice(pwpf.on_since.as_slice());
+            w.bool(initialised);
+        }
     }
 
     fn read_state(&mut self, r: &mut StateReader<'_>) -> Result<(), StateError> {
-        let p = &mut self.params;
-        p.kp = r.f64("Kp")?;
-        p.kd = r.f64("Kd")?;
-        p.kp_r = r.f64("Kp_r")?;
-        p.kd_r = r.f64("Kd_r")?;
-        p.ff_gain = r.f64("ff_gain")?;
-        r.f64_into(&mut p.q_d, "q_d")?;
-        r.f64_into(&mut p.r_ref, "r_ref")?;
-        let u = &mut self.inputs;
-        r.f64_into(&mut u.q, "q")?;
-        r.f64_into(&mut u.w, "w")?;
-        r.f64_into(&mut u.r, "r")?;
-        r.f64_into(&mut u.v, "v")?;
-        r.f64_into(&mut u.torque_est, "torque_est")?;
+        let mut params = ControllerParams::default();
+        for p in REAL_PARAMETERS {
+            (p.set)(&mut params, r.f64(p.name)?);
+        }
+        for p in BOOLEAN_PARAMETERS {
+            (p.set)(&mut params, r.bool(p.name)?);
+        }
+        params.mode = Mode::from_index(r.i32("mode")?).map_err(|e| StateError(e.to_string()))?;
+        let mut inputs = Inputs::default();
+        for x in inputs
+            .q
+            .iter_mut()
+            .chain(&mut inputs.w)
+            .chain(&mut inputs.r)
+            .chain(&mut inputs.v)
+            .chain(&mut inputs.torque_est)
+        {
+            *x = r.f64("inputs")?;
+        }
+        let time = r.f64("time")?;
+        let controller = if r.bool("controller present")? {
+            let mut c = Controller::new(params).map_err(|e| StateError(e.to_string()))?;
+            let mut states = [0.0; 6];
+            r.f64_into(&mut states, "observer states")?;
+            c.set_states(&states)
+                .map_err(|e| StateError(e.to_string()))?;
+            let sigma = r.f64("error sign")?;
+            let mut pwpf = PwpfState::default();
+            r.f64_into(pwpf.filter.as_mut_slice(), "pwpf filter")?;
+            r.f64_into(pwpf.output.as_mut_slice(), "pwpf output")?;
+            r.f64_into(pwpf.on_since.as_mut_slice(), "pwpf on_since")?;
+            let initialised = r.bool("initialised")?;
+            c.set_discrete_state(sigma, pwpf, initialised)
+                .map_err(|e| StateError(e.to_string()))?;
+            Some(c)
+        } else {
+            None
+        };
+        *self = AttitudeController {
+            params,
+            inputs,
+            controller,
+            time,
+            cache: Cell::new(None),
+        };
         Ok(())
+    }
+
+    fn continuous_states(&self, x: &mut [f64]) -> Result<(), String> {
+        x.copy_from_slice(&self.controller()?.states());
+        Ok(())
+    }
+
+    fn set_continuous_states(&mut self, x: &[f64]) -> Result<(), String> {
+        self.controller_mut()?
+            .set_states(x)
+            .map_err(|e| e.to_string())
+    }
+
+    fn derivatives(&mut self, t: f64, dx: &mut [f64]) -> Result<(), String> {
+        self.time = t;
+        self.cache.set(None);
+        dx.copy_from_slice(
+            &self
+                .controller()?
+                .derivatives(t, &self.inputs)
+                .map_err(|e| e.to_string())?,
+        );
+        Ok(())
+    }
+
+    fn event_indicators(&mut self, t: f64, z: &mut [f64]) -> Result<(), String> {
+        self.time = t;
+        self.cache.set(None);
+        z.copy_from_slice(
+            &self
+                .controller()?
+                .event_indicators(&self.inputs)
+                .map_err(|e| e.to_string())?,
+        );
+        Ok(())
+    }
+
+    fn event_update(&mut self, t: f64) -> Result<EventUpdate, String> {
+        self.time = t;
+        let inputs = self.inputs;
+        let c = self.controller_mut()?;
+        c.update_discrete(&inputs).map_err(|e| e.to_string())?;
+        Ok(EventUpdate {
+            next_event_time: c.next_time_event(t),
+            ..EventUpdate::default()
+        })
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use netpocket_fmi::{FmuKind, VarType};
 
-    fn params() -> PdParams {
-        PdParams {
-            kp: 500.0,
-            kd: 3000.0,
-            kp_r: 50.0,
-            kd_r: 500.0,
-            q_d: [1.0, 0.0, 0.0, 0.0],
-            r_ref: [0.0, 1.0, 0.0],
-            ff_gain: 0.0,
+    fn ctx() -> InstantiateContext {
+        InstantiateContext {
+            instance_name: "test".into(),
+            kind: FmuKind::CoSimulation,
+            resource_dir: None,
+            logging_on: false,
         }
     }
 
     #[test]
-    fn pd_law_on_a_rotation_about_z() {
-        // q = rotation by 10 deg about z: q_e = q, e_z = 2 sin(5 deg) rad in degrees.
-        let a = 10f64.to_radians();
-        let q = [(a / 2.0).cos(), 0.0, 0.0, (a / 2.0).sin()];
-        let u = PdInputs {
-            q,
-            w: [0.0, 0.0, 0.01],
-            r: [0.2, 0.0, 0.0],
-            v: [0.0, 0.1, 0.0],
-            torque_est: [0.0; 3],
-        };
-        let o = pd_law(&params(), &u);
-        assert!((o.torque[2] - (-500.0 * (a / 2.0).sin() - 3000.0 * 0.01)).abs() < 1e-12);
-        assert_eq!(o.torque[0], 0.0);
-        assert!((o.att_err_deg[2] - (2.0 * (a / 2.0).sin()).to_degrees()).abs() < 1e-12);
-        assert!((o.att_err_angle_deg - 10.0).abs() < 1e-12);
-        assert_eq!(o.force, [-10.0, 50.0 - 50.0, 0.0]);
-        // -q is the same attitude: same torque (q_e0 >= 0 enforced).
-        let u2 = PdInputs {
-            q: q.map(|x| -x),
-            ..u
-        };
-        assert_eq!(pd_law(&params(), &u2).torque, o.torque);
-    }
-
-    #[test]
-    fn error_quaternion_of_equal_attitudes_is_identity() {
-        let q = [0.5f64, 0.5, -0.5, 0.5];
-        let e = error_quaternion(q, q);
-        assert!((e[0] - 1.0).abs() < 1e-15 && e[1..].iter().all(|x| x.abs() < 1e-15));
-    }
-
-    #[test]
-    fn description_builds_and_round_trips() {
+    fn description_declares_the_system_md_interface_and_every_parameter() {
         let d = AttitudeController::description();
-        assert!(d.model_exchange.is_some() && d.co_simulation.is_some());
-        assert_eq!(ModelDescription::from_xml(&d.to_xml()).unwrap(), *d);
-        for n in [
-            "q[4]",
-            "w[1]",
-            "r[2]",
-            "v[3]",
-            "torque_est[1]",
-            "torque[3]",
-            "force[1]",
-            "att_err_deg[2]",
-            "att_err_angle_deg",
+        for (name, causality) in [
+            ("q[4]", Causality::Input),
+            ("w[3]", Causality::Input),
+            ("r[1]", Causality::Input),
+            ("v[2]", Causality::Input),
+            ("torque_est[3]", Causality::Input),
+            ("torque[1]", Causality::Output),
+            ("force[3]", Causality::Output),
+            ("S[2]", Causality::Output),
+            ("d_hat[1]", Causality::Output),
+            ("att_err_deg[3]", Causality::Output),
+            ("att_err_angle_deg", Causality::Output),
+            ("saturated", Causality::Output),
+            ("mode", Causality::Parameter),
         ] {
-            assert!(d.variable_by_name(n).is_some(), "{n}");
+            let v = d
+                .variable_by_name(name)
+                .unwrap_or_else(|| panic!("{name} not declared"));
+            assert_eq!(v.causality, causality, "{name}");
+        }
+        let defaults = ControllerParams::default();
+        for p in REAL_PARAMETERS {
+            let v = d.variable_by_name(p.name).unwrap();
+            let a = v.real().unwrap();
+            assert_eq!(a.start, Some((p.get)(&defaults)), "{}", p.name);
+            assert_eq!((a.min, a.max), (Some(p.min), Some(p.max)), "{}", p.name);
+            assert!(!v.description.is_empty());
+        }
+        for p in BOOLEAN_PARAMETERS {
+            assert_eq!(
+                d.variable_by_name(p.name).unwrap().var_type(),
+                VarType::Boolean
+            );
+        }
+        assert_eq!(d.number_of_continuous_states(), 6);
+        assert_eq!(d.number_of_event_indicators, 1);
+    }
+
+    #[test]
+    fn binding_maps_onto_the_controller() {
+        let mut m = AttitudeController::instantiate(&ctx()).unwrap();
+        let inputs = [0.999_95, 0.01, -0.002, 0.003];
+        for (i, q) in inputs.iter().enumerate() {
+            m.set_real(vr::Q + i as u32, *q).unwrap();
+        }
+        m.set_real(vr::TORQUE_EST + 1, -4.0).unwrap();
+        m.set_integer(vr::MODE, 4).unwrap();
+        assert!(m.set_integer(vr::MODE, 9).is_err());
+        m.exit_initialization().unwrap();
+        let direct = Controller::new(ControllerParams {
+            mode: Mode::FfFtsmc,
+            ..ControllerParams::default()
+        })
+        .unwrap()
+        .outputs(0.0, &m.inputs)
+        .unwrap();
+        assert_eq!(m.get_real(vr::TORQUE + 1).unwrap(), direct.torque[1]);
+        assert_eq!(
+            m.get_real(vr::ATT_ERR_ANGLE_DEG).unwrap(),
+            direct.att_err_angle_deg
+        );
+        // A new input invalidates the cached outputs.
+        m.set_real(vr::TORQUE_EST + 1, 6.0).unwrap();
+        assert!((m.get_real(vr::TORQUE + 1).unwrap() - (direct.torque[1] - 10.0)).abs() < 1e-9);
+        // Model exchange: the next time event is T, derivatives are the controller's.
+        let u = m.event_update(0.0).unwrap();
+        assert_eq!(
+            u.next_event_time,
+            Some(ControllerParams::default().eso.switch_time)
+        );
+        let mut dx = [0.0; 6];
+        m.derivatives(0.0, &mut dx).unwrap();
+        assert_eq!(
+            dx,
+            m.controller
+                .as_ref()
+                .unwrap()
+                .derivatives(0.0, &m.inputs)
+                .unwrap()
+        );
+        assert_eq!(m.get_real(vr::DERIVATIVES + 4).unwrap(), dx[4]);
+    }
+
+    #[test]
+    fn state_bytes_round_trip() {
+        let mut m = AttitudeController::instantiate(&ctx()).unwrap();
+        m.set_real(vr::W, 0.01).unwrap();
+        m.set_real(vr::TORQUE_EST, 3.0).unwrap();
+        m.exit_initialization().unwrap();
+        for k in 0..20 {
+            assert_eq!(m.do_step(k as f64 * 0.01, 0.01), StepOutcome::Completed);
+        }
+        let mut w = StateWriter::new();
+        m.write_state(&mut w);
+        let bytes = w.into_bytes();
+        let mut copy = AttitudeController::instantiate(&ctx()).unwrap();
+        copy.read_state(&mut StateReader::new(&bytes)).unwrap();
+        for k in 20..40 {
+            m.do_step(k as f64 * 0.01, 0.01);
+            copy.do_step(k as f64 * 0.01, 0.01);
+        }
+        for v in [vr::TORQUE, vr::D_HAT, vr::S + 2, vr::STATES + 3] {
+            assert_eq!(m.get_real(v).unwrap(), copy.get_real(v).unwrap());
         }
     }
 }
