@@ -89,6 +89,12 @@ struct Run {
 }
 
 fn run(mode: Mode, torque_limit: f64, dt: f64) -> Run {
+    run_ordered(mode, torque_limit, dt, false)
+}
+
+/// `read_after_step`: the plant gets the outputs read after the controller's doStep (the
+/// project master's Gauss-Seidel order), instead of those read before it.
+fn run_ordered(mode: Mode, torque_limit: f64, dt: f64, read_after_step: bool) -> Run {
     let params = ControllerParams {
         mode,
         torque_max: [torque_limit; 3].into(),
@@ -122,8 +128,12 @@ fn run(mode: Mode, torque_limit: f64, dt: f64) -> Run {
             peak_torque = peak_torque.max(out.torque[i].abs());
         }
         saturated_steps += out.saturated as usize;
-        let u = out.torque;
-        c.step(t, dt, &inputs).unwrap();
+        let after = c.step(t, dt, &inputs).unwrap();
+        let u = if read_after_step {
+            after.torque
+        } else {
+            out.torque
+        };
         for s in 0..sub {
             x = rk4(&x, t + s as f64 * h, h, &u);
         }
@@ -182,7 +192,8 @@ fn twenty_newton_metre_limit_and_ten_millisecond_step_figures() {
         let smc = run(Mode::Smc, limit, dt);
         let hybrid = run(Mode::FfFtsmcEso, limit, dt);
         println!(
-            "limit {limit} N m, dt {dt} s: SMC {:.3e} deg (saturated {} steps), hybrid {:.3e} deg (saturated {} steps), ratio {:.2}",
+            "limit {} N m, dt {dt} s: SMC {:.3e} deg (saturated {} steps), hybrid {:.3e} deg (saturated {} steps), ratio {:.2}",
+            if limit >= UNBOUNDED { "unbounded".to_string() } else { limit.to_string() },
             smc.excursion_deg,
             smc.saturated_steps,
             hybrid.excursion_deg,
@@ -193,5 +204,25 @@ fn twenty_newton_metre_limit_and_ten_millisecond_step_figures() {
         if limit < UNBOUNDED {
             assert!(smc.peak_torque <= limit && hybrid.peak_torque <= limit);
         }
+    }
+}
+
+#[test]
+fn reading_outputs_after_the_step_changes_little() {
+    // The project's master reads the controller after its doStep: the torque applied over
+    // [t, t + dt] is then evaluated with the observer at t + dt and the inputs of t, while the
+    // observer assumed the torque of t. Printed figures; the loop must stay as good within 20 %.
+    for dt in [1e-3, 1e-2] {
+        let before = run(Mode::FfFtsmcEso, UNBOUNDED, dt);
+        let after = run_ordered(Mode::FfFtsmcEso, UNBOUNDED, dt, true);
+        let smc_after = run_ordered(Mode::Smc, UNBOUNDED, dt, true);
+        println!(
+            "dt {dt} s: hybrid excursion read before step {:.3e} deg, after step {:.3e} deg; SMC after step {:.3e} deg (ratio {:.2})",
+            before.excursion_deg,
+            after.excursion_deg,
+            smc_after.excursion_deg,
+            smc_after.excursion_deg / after.excursion_deg
+        );
+        assert!(after.excursion_deg < 1.2 * before.excursion_deg);
     }
 }
