@@ -16,9 +16,9 @@ use std::cell::Cell;
 use std::sync::OnceLock;
 
 use netpocket_fmi::{
-    Causality, EventUpdate, Initial, InstantiateContext, Model, ModelDescription, RealAttributes,
-    ScalarVariable, StateError, StateReader, StateWriter, StepOutcome, TypedAttributes, Unit,
-    Variability,
+    Causality, EventUpdate, Initial, InstantiateContext, IntegratorStepAction, Model,
+    ModelDescription, RealAttributes, ScalarVariable, StateError, StateReader, StateWriter,
+    StepOutcome, TypedAttributes, Unit, Variability,
 };
 
 use crate::actuators::PwpfState;
@@ -571,6 +571,14 @@ impl Model for AttitudeController {
                 .map_err(|e| e.to_string())?,
         );
         Ok(())
+    }
+
+    fn completed_integrator_step(&mut self, t: f64) -> Result<IntegratorStepAction, String> {
+        // The layer passes the instance time (set by fmi2SetTime): outputs read after the
+        // integrator step (the tow force depends on t) are evaluated at it.
+        self.time = t;
+        self.cache.set(None);
+        Ok(IntegratorStepAction::default())
     }
 
     fn event_update(&mut self, t: f64) -> Result<EventUpdate, String> {
