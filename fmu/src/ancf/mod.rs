@@ -5,13 +5,18 @@
 
 pub mod assembly;
 pub mod constraints;
+pub mod dynamics;
 pub mod element;
+pub mod energies;
 pub mod error;
 pub mod loads;
 pub mod material;
 pub mod mesh;
+pub mod modal;
 pub mod net;
+pub mod newton;
 pub mod shape;
+pub mod statics;
 pub mod system;
 
 pub use error::AncfError;
