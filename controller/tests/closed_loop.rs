@@ -100,6 +100,10 @@ fn run_ordered(mode: Mode, torque_limit: f64, dt: f64, read_after_step: bool) ->
         torque_max: [torque_limit; 3].into(),
         ..ControllerParams::default()
     };
+    run_params(params, dt, read_after_step)
+}
+
+fn run_params(params: ControllerParams, dt: f64, read_after_step: bool) -> Run {
     let mut c = Controller::new(params).unwrap();
     let mut x = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
     let sub = ((dt / 2.5e-4).round() as usize).max(1);
@@ -205,6 +209,23 @@ fn twenty_newton_metre_limit_and_ten_millisecond_step_figures() {
             assert!(smc.peak_torque <= limit && hybrid.peak_torque <= limit);
         }
     }
+    // On-off thrusters of 20 N m through the PWPF modulator (minimum on-time 20 ms).
+    for mode in [Mode::Smc, Mode::FfFtsmcEso] {
+        let mut params = ControllerParams {
+            mode,
+            torque_max: [20.0; 3].into(),
+            ..ControllerParams::default()
+        };
+        params.pwpf.enabled = true;
+        let r = run_params(params, 1e-3, false);
+        println!(
+            "PWPF at 20 N m, dt 1 ms, mode {}: excursion {:.3e} deg, peak torque {:.1} N m",
+            mode.index(),
+            r.excursion_deg,
+            r.peak_torque
+        );
+        assert!(r.excursion_deg.is_finite() && r.peak_torque <= 20.0);
+    }
 }
 
 #[test]
@@ -225,4 +246,89 @@ fn reading_outputs_after_the_step_changes_little() {
         );
         assert!(after.excursion_deg < 1.2 * before.excursion_deg);
     }
+}
+
+/// The same collision with the controller in model-exchange form: plant and observer states
+/// integrated together by RK4 at 0.25 ms, the torque re-evaluated at every stage from
+/// `outputs` and the observer's right-hand side from `derivatives`.
+fn run_model_exchange(mode: Mode) -> f64 {
+    let params = ControllerParams {
+        mode,
+        ..ControllerParams::default()
+    };
+    let mut c = Controller::new(params).unwrap();
+    let inputs_of = |x: &[f64; 7], t: f64| {
+        let late = collision_torque(t - 0.02);
+        Inputs {
+            q: [x[0], x[1], x[2], x[3]],
+            w: [x[4], x[5], x[6]],
+            r: [0.0; 3],
+            v: [0.0; 3],
+            torque_est: [0.8 * late[0], 0.8 * late[1], 0.8 * late[2]],
+        }
+    };
+    let mut x = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    c.initialise(&inputs_of(&x, 0.0)).unwrap();
+    let mut y = c.states();
+    let h = 2.5e-4;
+    let n = ((T_CONTACT + 3.0) / h).round() as usize;
+    let (mut e_contact, mut excursion) = (None::<V3>, 0.0f64);
+    let mut f = |t: f64, x: &[f64; 7], y: &[f64; 6]| {
+        c.set_states(y).unwrap();
+        let inputs = inputs_of(x, t);
+        let out = c.outputs(t, &inputs).unwrap();
+        let dy = c.derivatives(t, &inputs).unwrap();
+        (
+            rhs(x, &out.torque, &collision_torque(t)),
+            dy,
+            out.att_err_deg,
+        )
+    };
+    for k in 0..n {
+        let t = k as f64 * h;
+        let (k1x, k1y, e) = f(t, &x, &y);
+        if t >= T_CONTACT - 1e-12 {
+            let e0 = *e_contact.get_or_insert(e);
+            for i in 0..3 {
+                excursion = excursion.max((e[i] - e0[i]).abs());
+            }
+        }
+        let ax = |a: &[f64; 7], k: &[f64; 7], s: f64| {
+            std::array::from_fn::<f64, 7, _>(|i| a[i] + s * k[i])
+        };
+        let ay = |a: &[f64; 6], k: &[f64; 6], s: f64| {
+            std::array::from_fn::<f64, 6, _>(|i| a[i] + s * k[i])
+        };
+        let (k2x, k2y, _) = f(t + 0.5 * h, &ax(&x, &k1x, 0.5 * h), &ay(&y, &k1y, 0.5 * h));
+        let (k3x, k3y, _) = f(t + 0.5 * h, &ax(&x, &k2x, 0.5 * h), &ay(&y, &k2y, 0.5 * h));
+        let (k4x, k4y, _) = f(t + h, &ax(&x, &k3x, h), &ay(&y, &k3y, h));
+        x = std::array::from_fn(|i| {
+            x[i] + h / 6.0 * (k1x[i] + 2.0 * k2x[i] + 2.0 * k3x[i] + k4x[i])
+        });
+        y = std::array::from_fn(|i| {
+            y[i] + h / 6.0 * (k1y[i] + 2.0 * k2y[i] + 2.0 * k3y[i] + k4y[i])
+        });
+        let qn = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3]).sqrt();
+        for v in x.iter_mut().take(4) {
+            *v /= qn;
+        }
+    }
+    excursion
+}
+
+#[test]
+fn model_exchange_closed_loop_agrees_with_co_simulation() {
+    // The continuous loop has no sample-and-hold delay: its excursions are the dt -> 0 limit of
+    // the co-simulation ones (within 10 % at dt = 1 ms), and the 10x claim holds there too.
+    let me_hybrid = run_model_exchange(Mode::FfFtsmcEso);
+    let me_smc = run_model_exchange(Mode::Smc);
+    let cs_hybrid = run(Mode::FfFtsmcEso, UNBOUNDED, 1e-3).excursion_deg;
+    let cs_smc = run(Mode::Smc, UNBOUNDED, 1e-3).excursion_deg;
+    println!(
+        "model exchange: hybrid {me_hybrid:.3e} deg, SMC {me_smc:.3e} deg (ratio {:.2}); co-simulation 1 ms: {cs_hybrid:.3e}, {cs_smc:.3e}",
+        me_smc / me_hybrid
+    );
+    assert!((me_hybrid - cs_hybrid).abs() < 0.1 * cs_hybrid);
+    assert!((me_smc - cs_smc).abs() < 0.1 * cs_smc);
+    assert!(me_smc / me_hybrid >= 10.0);
 }
