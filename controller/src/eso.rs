@@ -225,11 +225,16 @@ mod tests {
 
     #[test]
     fn recovers_a_constant_disturbance_within_ten_over_bandwidth() {
-        // w_o = 20 rad/s: stated time 10 / w_o = 0.5 s for 0.05 % in the linear limit; the
-        // exponents 1.01 / 0.99 shift it slightly, so check 1 % at 0.5 s and 0.1 % at 1 s.
+        // w_o = 20 rad/s: in the linear limit the error is (1 + w_o t) e^(-w_o t) of the step,
+        // 5e-4 at the stated time 10 / w_o = 0.5 s and 4e-8 at 1 s (the exponents 1.01 / 0.99
+        // make the small-error gains slightly higher, so the bounds hold with margin).
         let d = Vector3::new(30.0, -20.0, 10.0);
-        assert!(run(|_| d, 0.5, 1.0, 30.0) < 1e-2);
-        assert!(run(|_| d, 1.0, 1.5, 30.0) < 1e-3);
+        let e05 = run(|_| d, 0.5, 1.0, 30.0);
+        println!("constant: worst relative error after 0.5 s {e05:.2e}");
+        assert!(e05 < 5e-4);
+        let e1 = run(|_| d, 1.0, 1.5, 30.0);
+        println!("constant: worst relative error after 1 s {e1:.2e}");
+        assert!(e1 < 1e-6);
     }
 
     #[test]
@@ -246,6 +251,7 @@ mod tests {
         };
         let bound = w * 40.0 / 400.0;
         let err = run(d, 0.5, 6.0, a);
+        println!("sinusoid: worst error {err:.4} vs linear lag {bound:.4}");
         assert!(err < 1.3 * bound, "error {err} vs linear bound {bound}");
         assert!(
             err > 0.5 * bound,
