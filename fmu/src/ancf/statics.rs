@@ -166,3 +166,168 @@ impl<S: ImplicitSystem> StaticSolver<S> {
         })
     }
 }
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::ancf::constraints::NodeCoordinates;
+    use crate::ancf::loads::{Loads, Pressure, PressureDirection};
+    use crate::ancf::material::{IsotropicPlate, NetPlate, PlateMaterial};
+    use crate::ancf::mesh::Mesh;
+    use crate::ancf::net::NetSystem;
+    use std::sync::Arc;
+
+    /// A unit square plate with in-plane DOFs held (pure bending) and edge conditions:
+    /// simple support fixes w and the slope along the edge, clamping also the normal slope.
+    pub(crate) fn square_plate(n: usize, clamped: bool) -> (NetSystem, f64) {
+        let plate = IsotropicPlate::new(70e9, 0.3, 0.01, 2700.0).unwrap();
+        let d = plate.flexural_rigidity();
+        let mesh = Mesh::rectangular_plate(1.0, 1.0, n, n).unwrap();
+        let mut net = NetSystem::new(mesh, Arc::new(plate));
+        for node in 0..net.mesh().node_count() {
+            for off in [0, 1, 3, 4, 6, 7] {
+                net.fix_dof(9 * node + off).unwrap();
+            }
+        }
+        for (set, along) in [
+            ("edge_x0", 8),
+            ("edge_x1", 8),
+            ("edge_y0", 5),
+            ("edge_y1", 5),
+        ] {
+            for &node in net.mesh().node_set(set).unwrap().to_vec().iter() {
+                net.fix_dof(9 * node + 2).unwrap();
+                net.fix_dof(9 * node + along).unwrap();
+                if clamped {
+                    net.fix_dof(9 * node + 5).unwrap();
+                    net.fix_dof(9 * node + 8).unwrap();
+                }
+            }
+        }
+        (net, d)
+    }
+
+    fn centre_deflection(n: usize, clamped: bool, q: f64) -> f64 {
+        let (mut net, _) = square_plate(n, clamped);
+        net.set_loads(Loads {
+            pressure: Some(Pressure {
+                value: q,
+                direction: PressureDirection::Fixed([0.0, 0.0, 1.0]),
+            }),
+            ..Loads::default()
+        })
+        .unwrap();
+        let mut s = StaticSolver::new(net, NewtonOptions::default()).unwrap();
+        s.solve(0.0, 1).unwrap();
+        let c = n / 2 + (n + 1) * (n / 2);
+        s.system().node_position(c)[2]
+    }
+
+    #[test]
+    fn plate_centre_deflection_converges_to_kirchhoff() {
+        let q = 100.0;
+        let (_, d) = square_plate(2, false);
+        for (clamped, coef) in [(false, 0.00406), (true, 0.00126)] {
+            let exact = coef * q / d;
+            let errs: Vec<f64> = [4, 8, 16]
+                .iter()
+                .map(|&n| (centre_deflection(n, clamped, q) - exact).abs() / exact)
+                .collect();
+            eprintln!("clamped {clamped}: relative errors at 4, 8, 16 elements per side {errs:?}");
+            assert!(errs[1] < errs[0] && errs[2] <= errs[1] + 1e-3);
+            // measured: SS 6.6 %, 1.7 %, 0.46 %; clamped 11.4 %, 3.5 %, 1.2 % (O(h^2));
+            // Timoshenko's coefficients carry 3 figures (0.1-0.4 %). Within 2 %: SS from 8x8,
+            // clamped at 16x16.
+            assert!(errs[2] < 0.02, "{errs:?}");
+            if !clamped {
+                assert!(errs[1] < 0.02, "{errs:?}");
+            }
+            // second-order convergence: halving h divides the error by about 3-4
+            assert!(
+                errs[0] / errs[1] > 2.5 && errs[1] / errs[2] > 2.5,
+                "{errs:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn strip_stretch_matches_green_lagrange_closed_form_and_ea() {
+        let net_m = NetPlate::kevlar_default();
+        let a11 = net_m.membrane_stiffness();
+        let (l, w) = (4.0, 1.0);
+        let force = |lambda: f64| -> f64 {
+            let mesh = Mesh::rectangular_plate(l, w, 8, 2).unwrap();
+            let mut net = NetSystem::new(mesh, Arc::new(net_m.clone()));
+            for node in 0..net.mesh().node_count() {
+                for off in [2, 5, 8] {
+                    net.fix_dof(9 * node + off).unwrap();
+                }
+            }
+            net.fix_node_set("edge_x0", NodeCoordinates::All).unwrap();
+            net.fix_node_set("edge_x1", NodeCoordinates::All).unwrap();
+            let dofs = net.constraints().dofs().to_vec();
+            let x1 = net.mesh().node_set("edge_x1").unwrap().to_vec();
+            for (k, &dof) in dofs.iter().enumerate() {
+                let (node, off) = (dof / 9, dof % 9);
+                let v = &mut net.constraints_mut().values_mut()[k];
+                if off == 3 {
+                    v.value = lambda; // r_x = (lambda, 0, 0)
+                } else if off == 0 && x1.contains(&node) {
+                    v.value = lambda * l;
+                }
+            }
+            let mut s = StaticSolver::new(net, NewtonOptions::default()).unwrap();
+            s.solve(0.0, 2).unwrap();
+            let r = s.system().constraints().reactions();
+            // total x force the support applies at the x = l edge (positions)
+            dofs.iter()
+                .zip(r)
+                .filter(|(&d, _)| d % 9 == 0 && x1.contains(&(d / 9)))
+                .map(|(_, f)| *f)
+                .sum()
+        };
+        for lambda in [1.001, 1.01] {
+            let eps = 0.5 * (lambda * lambda - 1.0);
+            let (n, _) = net_m.membrane(&[eps, 0.0, 0.0]);
+            let exact = w * lambda * n[0];
+            let f = force(lambda);
+            assert!((f - exact).abs() < 1e-6 * exact, "F {f} vs {exact}");
+            let linear = a11 * w * (lambda - 1.0);
+            assert!(
+                (f - linear).abs() < 0.02 * linear,
+                "F {f} vs EA eps {linear}"
+            );
+        }
+        // compression: the threads carry (almost) nothing
+        let ft = force(1.01);
+        let fc = force(0.99);
+        assert!(
+            fc < 0.0 && fc.abs() < 1.1e-3 * ft,
+            "compressive {fc} vs tensile {ft}"
+        );
+    }
+
+    #[test]
+    fn bad_load_steps_and_singular_systems_are_errors() {
+        let mesh = Mesh::rectangular_plate(1.0, 1.0, 2, 2).unwrap();
+        let net = NetSystem::new(mesh, Arc::new(NetPlate::kevlar_default()));
+        let mut s = StaticSolver::new(net, NewtonOptions::default()).unwrap();
+        assert!(matches!(
+            s.solve(0.0, 0),
+            Err(AncfError::InvalidParameter {
+                name: "load_steps",
+                ..
+            })
+        ));
+        // an unconstrained net under a point load has no static equilibrium
+        s.system_mut()
+            .set_loads(Loads {
+                point_forces: vec![(0, [0.0, 0.0, 1.0])],
+                ..Loads::default()
+            })
+            .unwrap();
+        let before = s.system().q().to_vec();
+        assert!(s.solve(0.0, 1).is_err());
+        assert_eq!(s.system().q(), &before[..]);
+    }
+}
