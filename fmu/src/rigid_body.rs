@@ -20,8 +20,13 @@
 //! map, [`tangent_operator`] its right Jacobian `T(ψ)` (`q ⊗ exp(ψ + δψ) ≈ q ⊗ exp(ψ) ⊗
 //! exp(T(ψ) δψ)`), needed by Newton when `ψ` changes within a step.
 
+use crate::ancf::system::IterationCoefficients;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use std::fmt;
+
+/// Number of velocity-space DOFs of a rigid body: `[v (3, inertial), ω (3, body)]`; its
+/// displacement over a step is `[Δr (3, inertial), ψ (3, body rotation vector)]`.
+pub const RIGID_BODY_DOFS: usize = 6;
 
 /// Why a rigid body could not be built.
 #[derive(Clone, Debug, PartialEq)]
@@ -224,6 +229,45 @@ impl RigidBody {
             body_rates.cross(&jw),
             skew(body_rates) * self.inertia - skew(&jw),
         )
+    }
+
+    /// Residual rows of the Newton-Euler equations in the integrator's form
+    /// `r = M a + g` (see [`crate::ancf::system`]):
+    /// `r[0..3] = m v̇ - F`, `r[3..6] = J ω̇ + ω × J ω - τ`, for accelerations
+    /// `acceleration = [v̇ (inertial), ω̇ (body)]`, an applied force `F` (N, inertial) and torque
+    /// `τ` (N m, body frame) that do not depend on the state.
+    pub fn residual(
+        &self,
+        state: &RigidBodyState,
+        acceleration: &[f64],
+        force_inertial: &Vector3<f64>,
+        torque_body: &Vector3<f64>,
+    ) -> [f64; RIGID_BODY_DOFS] {
+        let a = Vector3::new(acceleration[0], acceleration[1], acceleration[2]);
+        let wd = Vector3::new(acceleration[3], acceleration[4], acceleration[5]);
+        let lin = a * self.mass - force_inertial;
+        let rot = self.inertia * wd + self.gyroscopic(&state.body_rates).0 - torque_body;
+        [lin.x, lin.y, lin.z, rot.x, rot.y, rot.z]
+    }
+
+    /// The body's own block of the iteration matrix `c_M M + c_C ∂g/∂v + c_K ∂g/∂d`, row-major
+    /// 6 × 6: `c_M m I` and `c_M J + c_C (ω̃ J - (J ω)~)` (the gyroscopic term is the only
+    /// velocity dependence; state-independent loads add no stiffness).
+    pub fn iteration_block(
+        &self,
+        state: &RigidBodyState,
+        coefficients: &IterationCoefficients,
+    ) -> [[f64; RIGID_BODY_DOFS]; RIGID_BODY_DOFS] {
+        let mut m = [[0.0; RIGID_BODY_DOFS]; RIGID_BODY_DOFS];
+        let rot = self.inertia * coefficients.mass
+            + self.gyroscopic(&state.body_rates).1 * coefficients.damping;
+        for i in 0..3 {
+            m[i][i] = coefficients.mass * self.mass;
+            for j in 0..3 {
+                m[3 + i][3 + j] = rot[(i, j)];
+            }
+        }
+        m
     }
 
     /// Body-rate derivative from Euler's equations, `ω̇ = J⁻¹ (τ - ω × J ω)` (rad/s², body),

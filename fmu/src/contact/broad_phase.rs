@@ -1,146 +1,163 @@
-//! Broad phase: which net elements can touch the target this step.
+//! Broad phase: which net elements can touch the target now.
 //!
-//! Each element gets an axis-aligned bounding box (AABB) from its four nodes, inflated to
-//! cover the bulge of the Hermite surface between them ([`element_aabb`]); the target is
-//! enclosed in its bounding sphere. Only elements whose box meets the sphere (plus a margin)
-//! go on to the narrow phase, so the expensive work (shape functions at the sample points,
-//! point queries, force Jacobians) grows with the number of elements near the target, not
-//! with the size of the net. The box test itself is a few comparisons per element.
+//! Each element's contact points are enclosed in a sphere computed from its four nodes in a few
+//! flops ([`SampleBound::element_sphere`]); the target is enclosed in its bounding sphere
+//! ([`super::shape::TargetShape::bounding_radius`]). Only elements whose sphere meets the
+//! target's go on to the narrow phase, so the expensive work (points, point queries, force
+//! Jacobians) grows with the number of elements near the target, not with the size of the net;
+//! the sphere test itself is a handful of operations per element.
 //!
-//! A bounding-volume hierarchy would pay off for net self-contact or many targets; for one
-//! target a linear sweep over boxes is cheaper than maintaining one.
+//! The element sphere is rigorous, not a heuristic. A point is `p = Σ_k S_k e_k`; the four
+//! position functions sum to one, so with `c` the mean of the node positions,
+//! `p - c = Σ_k S^r_k (r_k - c) + Σ_k (S^x_k r_x,k + S^y_k r_y,k)` and
+//! `|p - c| ≤ Σ|S^r| max|r_k - c| + Σ|S^x| max|r_x| + Σ|S^y| max|r_y|`, the three sums taken
+//! at their largest over the element's sample points ([`SampleBound`], tabulated once).
+//!
+//! A bounding-volume hierarchy would pay off for mesh targets with many faces or for net
+//! self-contact; for one convex target a linear sweep over spheres is cheaper than keeping one.
 
+use crate::ancf::shape::N_SHAPE;
 use nalgebra::Vector3;
 
-/// Axis-aligned bounding box (m, inertial frame).
+/// Largest sums of shape-function magnitudes over the sample points of one element size.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Aabb {
-    /// Lower corner (m).
-    pub min: Vector3<f64>,
-    /// Upper corner (m).
-    pub max: Vector3<f64>,
+pub struct SampleBound {
+    /// `max Σ_k |S^r_k|` over the points (dimensionless, ≥ 1).
+    pub position: f64,
+    /// `max Σ_k |S^x_k|` (m).
+    pub slope_x: f64,
+    /// `max Σ_k |S^y_k|` (m).
+    pub slope_y: f64,
 }
 
-impl Aabb {
-    /// The smallest box holding all `points`.
-    pub fn from_points<'a>(points: impl IntoIterator<Item = &'a Vector3<f64>>) -> Self {
-        let mut b = Aabb {
-            min: Vector3::repeat(f64::INFINITY),
-            max: Vector3::repeat(f64::NEG_INFINITY),
+/// A sphere (m, inertial frame).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BoundingSphere {
+    /// Centre (m).
+    pub centre: Vector3<f64>,
+    /// Radius (m).
+    pub radius: f64,
+}
+
+impl SampleBound {
+    /// The bound of points with shape values `shape` (slots ordered node by node:
+    /// position, slope x, slope y).
+    pub fn new(shape: &[[f64; N_SHAPE]]) -> Self {
+        let mut b = SampleBound {
+            position: 0.0,
+            slope_x: 0.0,
+            slope_y: 0.0,
         };
-        for p in points {
-            b.min = b.min.inf(p);
-            b.max = b.max.sup(p);
+        for s in shape {
+            let sum = |j: usize| (0..4).map(|k| s[3 * k + j].abs()).sum::<f64>();
+            b.position = b.position.max(sum(0));
+            b.slope_x = b.slope_x.max(sum(1));
+            b.slope_y = b.slope_y.max(sum(2));
         }
         b
     }
 
-    /// The box grown by `margin` (m) on every side.
-    pub fn inflated(&self, margin: f64) -> Self {
-        Aabb {
-            min: self.min - Vector3::repeat(margin),
-            max: self.max + Vector3::repeat(margin),
+    /// A sphere holding all the sample points of the element with nodal vectors `nodes`
+    /// (`[r, r_x, r_y]` per node, element node order).
+    pub fn element_sphere(&self, nodes: &[[Vector3<f64>; 3]; 4]) -> BoundingSphere {
+        let centre = (nodes[0][0] + nodes[1][0] + nodes[2][0] + nodes[3][0]) * 0.25;
+        let (mut dr, mut sx, mut sy) = (0.0_f64, 0.0_f64, 0.0_f64);
+        for n in nodes {
+            dr = dr.max((n[0] - centre).norm());
+            sx = sx.max(n[1].norm());
+            sy = sy.max(n[2].norm());
+        }
+        BoundingSphere {
+            centre,
+            radius: self.position * dr + self.slope_x * sx + self.slope_y * sy,
         }
     }
-
-    /// Whether the box and the sphere of `centre` and `radius` (m) overlap (Arvo's test:
-    /// squared distance from the centre to the box against the squared radius).
-    pub fn intersects_sphere(&self, centre: &Vector3<f64>, radius: f64) -> bool {
-        let closest = centre.sup(&self.min).inf(&self.max);
-        (closest - centre).norm_squared() <= radius * radius
-    }
-
-    /// Whether `p` lies inside the box (boundary included).
-    pub fn contains(&self, p: &Vector3<f64>) -> bool {
-        (0..3).all(|i| p[i] >= self.min[i] && p[i] <= self.max[i])
-    }
 }
 
-/// Bounding box of an ANCF plate element of size `a` × `b` (m) from its nodal coordinates
-/// `[r, r_x, r_y]` at the four nodes (m, m/m, m/m).
-///
-/// The surface `r(ξ, η) = Σ S_i e_i` is the nodal positions blended by the corner functions
-/// (which sum to one) plus the slope terms `a S_2k r_x + b S_3k r_y`. Each slope shape function
-/// is bounded by `|S| ≤ (4/27) a` or `(4/27) b` (the cubic Hermite bound, `max ξ(1-ξ)² = 4/27`),
-/// but the corner functions of this non-tensor-product element overshoot [0, 1] by up to about
-/// 1/8, so the box of the nodes is inflated by `0.5 max|a r_x| + 0.5 max|b r_y| + 0.25 d`
-/// where `d` is the largest node-to-node span: generous, verified by dense sampling in the
-/// contact tests.
-pub fn element_aabb(nodes: &[[Vector3<f64>; 3]; 4], a: f64, b: f64) -> Aabb {
-    let boxed = Aabb::from_points(nodes.iter().map(|n| &n[0]));
-    let slope = nodes
-        .iter()
-        .map(|n| a * n[1].norm() + b * n[2].norm())
-        .fold(0.0, f64::max);
-    let span = (boxed.max - boxed.min).norm();
-    boxed.inflated(0.5 * slope + 0.25 * span)
-}
-
-/// Broad phase against one target: indices of the elements whose box meets the target's
-/// bounding sphere (`centre`, `radius` + `margin`, m), in increasing order, written to `near`.
-pub fn elements_near_sphere(
-    boxes: &[Aabb],
+/// Indices (ascending) of the elements whose sphere meets the sphere of `centre` and
+/// `radius` (m), written to `near`.
+pub fn elements_near(
+    spheres: &[BoundingSphere],
     centre: &Vector3<f64>,
     radius: f64,
-    margin: f64,
     near: &mut Vec<usize>,
 ) {
     near.clear();
-    let r = radius + margin;
-    near.extend(
-        boxes
-            .iter()
-            .enumerate()
-            .filter(|(_, b)| b.intersects_sphere(centre, r))
-            .map(|(i, _)| i),
-    );
+    near.extend(spheres.iter().enumerate().filter_map(|(i, s)| {
+        let r = s.radius + radius;
+        ((s.centre - centre).norm_squared() <= r * r).then_some(i)
+    }));
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ancf::mesh::Mesh;
+    use crate::ancf::shape::ElementTable;
+    use crate::contact::points::{interpolate, ContactSampling, SampleTable};
 
-    #[test]
-    fn sphere_box_overlap_matches_distance() {
-        let b = Aabb {
-            min: Vector3::new(0.0, 0.0, 0.0),
-            max: Vector3::new(1.0, 1.0, 1.0),
-        };
-        // Corner region: distance from (2,2,2) to the box is sqrt(3).
-        let c = Vector3::new(2.0, 2.0, 2.0);
-        assert!(b.intersects_sphere(&c, 3.0_f64.sqrt() + 1e-12));
-        assert!(!b.intersects_sphere(&c, 3.0_f64.sqrt() - 1e-9));
-        // Centre inside.
-        assert!(b.intersects_sphere(&Vector3::new(0.5, 0.5, 0.5), 1e-3));
+    fn nodes_of(e: &crate::ancf::element::ElementCoords) -> [[Vector3<f64>; 3]; 4] {
+        std::array::from_fn(|k| std::array::from_fn(|j| Vector3::from(e[3 * k + j])))
     }
 
     #[test]
-    fn selection_is_exactly_the_boxes_within_reach_and_local() {
-        // A 100 × 100 grid of unit boxes in z = 0; a sphere of radius 2.5 at height 1 above
-        // (50.5, 50.5): only boxes with a point within 2.5 m are kept, checked by brute force.
-        let mut boxes = Vec::new();
-        for i in 0..100 {
-            for j in 0..100 {
-                let min = Vector3::new(i as f64, j as f64, 0.0);
-                boxes.push(Aabb {
-                    min,
-                    max: min + Vector3::new(1.0, 1.0, 0.0),
-                });
-            }
+    fn element_sphere_holds_every_sample_point_of_a_distorted_element() {
+        let table = ElementTable::new(1.0, 0.8);
+        let samples = SampleTable::new(&table, ContactSampling { per_side: 6 }).unwrap();
+        // A strongly distorted element: nodes moved and slopes twisted and stretched.
+        let mut e = [[0.0; 3]; 12];
+        let pos = [
+            [0.0, 0.0, 0.0],
+            [1.2, 0.1, 0.3],
+            [0.9, 1.0, -0.4],
+            [-0.1, 0.7, 0.2],
+        ];
+        for k in 0..4 {
+            e[3 * k] = pos[k];
+            e[3 * k + 1] = [1.5 - 0.3 * k as f64, 0.4, -0.8 + 0.5 * k as f64];
+            e[3 * k + 2] = [0.3 * k as f64, -1.2, 0.9];
         }
-        let c = Vector3::new(50.5, 50.5, 1.0);
-        let mut near = Vec::new();
-        elements_near_sphere(&boxes, &c, 2.0, 0.5, &mut near);
-        let brute: Vec<usize> = (0..boxes.len())
-            .filter(|&k| {
-                let b = &boxes[k];
-                let dx = (b.min.x - c.x).max(0.0).max(c.x - b.max.x);
-                let dy = (b.min.y - c.y).max(0.0).max(c.y - b.max.y);
-                (dx * dx + dy * dy + 1.0).sqrt() <= 2.5
+        let s = samples.bound.element_sphere(&nodes_of(&e));
+        let mut worst = 0.0_f64;
+        for sh in &samples.shape {
+            worst = worst.max((interpolate(sh, &e) - s.centre).norm() / s.radius);
+        }
+        assert!(worst <= 1.0, "a point lies {worst} radii from the centre");
+        assert!(worst > 0.2, "bound uselessly loose: {worst}");
+    }
+
+    #[test]
+    fn selection_is_exactly_the_elements_within_reach_and_local() {
+        // A 40 m × 40 m flat plate of 1 m elements; sphere of radius 2 m 1.5 m above its middle.
+        let mesh = Mesh::rectangular_plate(40.0, 40.0, 40, 40).unwrap();
+        let samples = SampleTable::new(&mesh.tables[0], ContactSampling::default()).unwrap();
+        let q = mesh.reference_vector();
+        let spheres: Vec<_> = (0..mesh.elements.len())
+            .map(|el| {
+                samples
+                    .bound
+                    .element_sphere(&nodes_of(&mesh.element_coords(&q, el)))
             })
             .collect();
+        let c = Vector3::new(20.0, 20.0, 1.5);
+        let mut near = Vec::new();
+        elements_near(&spheres, &c, 2.0, &mut near);
+        let brute: Vec<usize> = (0..spheres.len())
+            .filter(|&i| (spheres[i].centre - c).norm() <= spheres[i].radius + 2.0)
+            .collect();
         assert_eq!(near, brute);
-        // A disc of radius sqrt(2.5² - 1) = 2.29 m around the centre: 5 × 5 boxes, not 10 000.
-        assert_eq!(near.len(), 25);
+        // Every element holding a point within 2 m of the centre is selected...
+        for el in 0..mesh.elements.len() {
+            let e = mesh.element_coords(&q, el);
+            if samples
+                .shape
+                .iter()
+                .any(|s| (interpolate(s, &e) - c).norm() <= 2.0)
+            {
+                assert!(near.contains(&el), "element {el} missed");
+            }
+        }
+        // ...and the selection is local: a few dozen of the 1600 elements.
+        assert!(near.len() < 40, "{} elements selected", near.len());
     }
 }

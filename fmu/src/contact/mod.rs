@@ -5,13 +5,18 @@
 //!   (Hunt-Crossley, Lankarani-Nikravesh, Flores) and the Hertz stiffness helper;
 //! - [`friction`]: regularised Coulomb friction (`μ`, slip threshold `v_s`);
 //! - [`shape`]: target shapes (analytic sphere; box, cylinder, convex mesh through parry3d-f64);
-//! - [`broad_phase`]: element bounding boxes against the target's bounding sphere;
+//! - [`broad_phase`]: element bounding spheres against the target's bounding sphere;
+//! - [`points`]: contact points at fixed `(ξ, η)` on every element;
+//! - [`coupling`]: forces `Sᵀ F` and their exact Jacobians in the Newton system of the net and a
+//!   rigid target, the reaction on the target, the per-step [`coupling::ContactReport`].
 //!
 //! Failures are values: [`ContactError`] names the variable and the reason.
 
 pub mod broad_phase;
+pub mod coupling;
 pub mod friction;
 pub mod law;
+pub mod points;
 pub mod shape;
 
 use std::fmt;

@@ -1,0 +1,815 @@
+//! Coupling of the contact into the implicit Newton system of the net and a rigid target.
+//!
+//! For every contact point (element `e`, sample `s`, material position `p = S e_e`, velocity
+//! `ṗ = S ė_e`) inside the target, the force on the net `F(p, ṗ, x, R, v, ω)` is the normal law
+//! ([`super::law`]) along the target's outward normal `n` plus friction ([`super::friction`]) on
+//! the slip velocity `v_t = (I - n nᵀ)(ṗ - v - ω_I × (p - x))`. It enters:
+//!
+//! - the element's generalised force `Q = Sᵀ F` (the seed's `N(p)ᵀ F`), with the consistent
+//!   stiffness `Sᵀ (∂F/∂p) S` and damping `Sᵀ (∂F/∂ṗ) S` in the Newton matrix;
+//! - the target, which receives `-F` **at the net point `p`**: force `-F` and torque
+//!   `(p - x) × (-F)` about its centre of mass `x`. Action and reaction are equal, opposite and
+//!   collinear, so contact creates no net force or moment: total linear and angular momentum of
+//!   net + target are untouched by it;
+//! - the cross blocks `∂F/∂(x, ψ, v, ω)` and `∂τ/∂(p, ṗ, x, ψ, v, ω)`, ψ the target's body-frame
+//!   rotation increment (chain rule through `exp(ψ)`'s tangent operator).
+//!
+//! Every derivative is exact (tested against finite differences), so Newton converges
+//! quadratically through impacts. The approach speed `v0` of the damping law is a property of a
+//! contact episode: it is the normal approach speed at the end of the step in which the point
+//! first penetrated, frozen from then until the point leaves the target (the Newton matrix treats
+//! it as a constant).
+//!
+//! [`NetTargetContact`] is the piece the plant composes: it adds its residual and matrix entries
+//! at given DOF offsets. [`NetTargetSystem`] is the reference composition (net + one free
+//! target) as an [`ImplicitSystem`].
+
+use super::broad_phase::{elements_near, BoundingSphere};
+use super::friction::Friction;
+use super::law::NormalLaw;
+use super::points::{interpolate, ContactSampling, SampleTable};
+use super::shape::TargetShape;
+use super::ContactError;
+use crate::ancf::assembly::{MatrixValues, PatternBuilder, SparsePattern};
+use crate::ancf::error::AncfError;
+use crate::ancf::mesh::{Mesh, NODE_DOFS};
+use crate::ancf::net::NetSystem;
+use crate::ancf::shape::{N_DOF, N_SHAPE};
+use crate::ancf::system::{Evaluation, ImplicitSystem, IterationCoefficients, PrescribedMotion};
+use crate::rigid_body::{skew, tangent_operator, RigidBody, RigidBodyState, RIGID_BODY_DOFS};
+use nalgebra::{Matrix3, Vector3};
+use std::collections::HashMap;
+
+/// Default tunnelling limit (m): a point deeper than this in the target is an error.
+pub const DEFAULT_PENETRATION_LIMIT: f64 = 0.05;
+
+/// Parameters of the net-target contact.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactParameters {
+    /// Normal force law.
+    pub law: NormalLaw,
+    /// Friction.
+    pub friction: Friction,
+    /// Contact points per element.
+    pub sampling: ContactSampling,
+    /// Deepest admissible penetration (m); deeper is reported as tunnelling.
+    pub penetration_limit: f64,
+}
+
+impl Default for ContactParameters {
+    fn default() -> Self {
+        Self {
+            law: NormalLaw::default(),
+            friction: Friction::default(),
+            sampling: ContactSampling::default(),
+            penetration_limit: DEFAULT_PENETRATION_LIMIT,
+        }
+    }
+}
+
+impl ContactParameters {
+    /// Checks every parameter; the error names the offending one.
+    pub fn validate(&self) -> Result<(), ContactError> {
+        self.law.validate()?;
+        self.friction.validate()?;
+        if !(self.penetration_limit.is_finite() && self.penetration_limit > 0.0) {
+            return Err(ContactError::invalid(
+                "contact.penetration_limit",
+                format!("must be finite and > 0 m, got {}", self.penetration_limit),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// One net point in contact with the target.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ActivePoint {
+    /// Element index.
+    pub element: usize,
+    /// Sample index within the element.
+    pub point: usize,
+    /// Position of the net point (m, inertial).
+    pub position: Vector3<f64>,
+    /// Penetration `δ` (m).
+    pub penetration: f64,
+    /// Outward normal of the target there (inertial).
+    pub normal: Vector3<f64>,
+    /// Force the net applies to the target at this point (N, inertial).
+    pub force_on_target: Vector3<f64>,
+}
+
+/// What the contact did at the last evaluation (after a converged step: over that step's end).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ContactReport {
+    /// Resultant force of the net on the target (N, inertial).
+    pub force_on_target: Vector3<f64>,
+    /// Its moment about the target's centre of mass (N m, inertial).
+    pub torque_on_target: Vector3<f64>,
+    /// Number of net points inside the target.
+    pub active_points: usize,
+    /// Largest penetration (m), 0 without contact.
+    pub max_penetration: f64,
+    /// The points in contact.
+    pub points: Vec<ActivePoint>,
+}
+
+impl ContactReport {
+    /// Moment of the contact forces on the target about `point` (N m, inertial), e.g. about
+    /// the spacecraft's centre of mass for the torque estimate: `Σ (p_i - point) × F_i`.
+    pub fn torque_about(&self, point: &Vector3<f64>) -> Vector3<f64> {
+        self.points
+            .iter()
+            .map(|a| (a.position - point).cross(&a.force_on_target))
+            .sum()
+    }
+}
+
+/// Force on the net at one point and its derivatives (all 3 × 3, inertial components).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointForce {
+    /// Penetration `δ` (m).
+    pub penetration: f64,
+    /// Penetration rate `δ̇` (m/s).
+    pub penetration_rate: f64,
+    /// Outward target normal (inertial).
+    pub normal: Vector3<f64>,
+    /// Force on the net `F` (N).
+    pub force: Vector3<f64>,
+    /// `∂F/∂p` (N/m).
+    pub d_point: Matrix3<f64>,
+    /// `∂F/∂ṗ` (N s/m).
+    pub d_point_velocity: Matrix3<f64>,
+    /// `∂F/∂x` (N/m).
+    pub d_target_position: Matrix3<f64>,
+    /// `∂F/∂θ` for `R → R exp(θ)` (N/rad).
+    pub d_target_rotation: Matrix3<f64>,
+    /// `∂F/∂v` (N s/m).
+    pub d_target_velocity: Matrix3<f64>,
+    /// `∂F/∂ω` (body rates; N s/rad).
+    pub d_target_rates: Matrix3<f64>,
+}
+
+/// The contact force on a net point at `p` moving at `ṗ` (m, m/s, inertial) against the target
+/// `shape` in `target` state, with approach speed at first contact `approach_speed` (m/s);
+/// `None` when the point is outside the target.
+pub fn point_force(
+    shape: &TargetShape,
+    law: &NormalLaw,
+    friction: &Friction,
+    target: &RigidBodyState,
+    p: &Vector3<f64>,
+    p_dot: &Vector3<f64>,
+    approach_speed: f64,
+) -> Option<PointForce> {
+    let r = *target.orientation.to_rotation_matrix().matrix();
+    let d = p - target.position;
+    let pl = r.transpose() * d;
+    let probe = shape.probe(&pl);
+    if probe.penetration <= 0.0 {
+        return None;
+    }
+    let (delta, nl, gl) = (probe.penetration, probe.normal, probe.normal_gradient);
+    let n = r * nl;
+    let g = r * gl * r.transpose();
+    let w = target.body_rates;
+    let wi = r * w;
+    let vrel = p_dot - target.velocity - wi.cross(&d);
+    let delta_dot = -n.dot(&vrel);
+    let normal = law.force(delta, delta_dot, approach_speed);
+    let vt = vrel + n * delta_dot;
+    let fr = friction.force(normal.force, &vt);
+    let force = n * normal.force + fr.force;
+
+    // Partials of F with respect to δ, n and v_rel.
+    let a = n + fr.d_normal_force;
+    let f_delta = a * normal.d_penetration;
+    let i3 = Matrix3::identity();
+    let dvt_dn = -(i3 * n.dot(&vrel) + n * vrel.transpose());
+    let dvt_dv = i3 - n * n.transpose();
+    let f_n = i3 * normal.force - a * vrel.transpose() * normal.d_penetration_rate
+        + fr.d_slip_velocity * dvt_dn;
+    let f_v = -a * n.transpose() * normal.d_penetration_rate + fr.d_slip_velocity * dvt_dv;
+
+    // Geometry: ∂δ/∂p = -nᵀ, ∂n/∂p = G, ∂v_rel/∂p = -ω̃_I; target rotation R exp(θ):
+    // ∂p_L/∂θ = p̃_L, ∂δ/∂θ = -n_Lᵀ p̃_L, ∂n/∂θ = R(-ñ_L + G_L p̃_L), ∂v_rel/∂θ = -R p̃_L ω̃.
+    let d_point = -f_delta * n.transpose() + f_n * g - f_v * skew(&wi);
+    let (pls, ws) = (skew(&pl), skew(&w));
+    let d_target_rotation =
+        -f_delta * (nl.transpose() * pls) + f_n * r * (gl * pls - skew(&nl)) - f_v * r * pls * ws;
+    Some(PointForce {
+        penetration: delta,
+        penetration_rate: delta_dot,
+        normal: n,
+        force,
+        d_point,
+        d_point_velocity: f_v,
+        d_target_position: -d_point,
+        d_target_rotation,
+        d_target_velocity: -f_v,
+        d_target_rates: f_v * skew(&d) * r,
+    })
+}
+
+/// Slots of the matrix entries the contact writes, precomputed on the frozen pattern.
+#[derive(Clone, Debug, Default)]
+struct Slots {
+    /// `n_el × 36 × 36`, row-major per element.
+    element: Vec<u32>,
+    /// `n_el × 36 × 6`: rows net DOFs, columns target DOFs.
+    net_target: Vec<u32>,
+    /// `n_el × 6 × 36`: rows target DOFs, columns net DOFs.
+    target_net: Vec<u32>,
+    /// `6 × 6`.
+    target: Vec<u32>,
+}
+
+/// The contact between a net (ANCF mesh) and one rigid target: broad phase, points, forces, and
+/// their residual and Newton-matrix contributions at given DOF offsets.
+#[derive(Clone, Debug)]
+pub struct NetTargetContact {
+    shape: TargetShape,
+    parameters: ContactParameters,
+    tables: Vec<SampleTable>,
+    net_offset: usize,
+    target_offset: usize,
+    slots: Slots,
+    spheres: Vec<BoundingSphere>,
+    near: Vec<usize>,
+    committed: HashMap<(u32, u32), f64>,
+    tentative: HashMap<(u32, u32), f64>,
+    report: ContactReport,
+}
+
+fn element_dofs(mesh: &Mesh, el: usize, offset: usize) -> [usize; N_DOF] {
+    let mut d = [0; N_DOF];
+    for (k, &n) in mesh.elements[el].nodes.iter().enumerate() {
+        for j in 0..NODE_DOFS {
+            d[NODE_DOFS * k + j] = offset + NODE_DOFS * n + j;
+        }
+    }
+    d
+}
+
+fn to_ancf(e: ContactError) -> AncfError {
+    match e {
+        ContactError::InvalidParameter { name, reason } => {
+            AncfError::InvalidParameter { name, reason }
+        }
+        other => AncfError::InvalidParameter {
+            name: "contact",
+            reason: other.to_string(),
+        },
+    }
+}
+
+impl NetTargetContact {
+    /// Contact of the net `mesh` (its DOFs start at `net_offset` in the system) with a target of
+    /// `shape` (its 6 DOFs `[Δx, ψ]` start at `target_offset`).
+    pub fn new(
+        mesh: &Mesh,
+        shape: TargetShape,
+        parameters: ContactParameters,
+        net_offset: usize,
+        target_offset: usize,
+    ) -> Result<Self, ContactError> {
+        parameters.validate()?;
+        let n_net = mesh.dof_count();
+        if target_offset < net_offset + n_net && net_offset < target_offset + RIGID_BODY_DOFS {
+            return Err(ContactError::invalid(
+                "contact.target_offset",
+                format!(
+                    "target DOFs {target_offset}.. overlap the net's {net_offset}..{}",
+                    net_offset + n_net
+                ),
+            ));
+        }
+        let tables = mesh
+            .tables
+            .iter()
+            .map(|t| SampleTable::new(t, parameters.sampling))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Self {
+            shape,
+            parameters,
+            tables,
+            net_offset,
+            target_offset,
+            slots: Slots::default(),
+            spheres: Vec::with_capacity(mesh.elements.len()),
+            near: Vec::new(),
+            committed: HashMap::new(),
+            tentative: HashMap::new(),
+            report: ContactReport::default(),
+        })
+    }
+
+    /// The target's shape.
+    pub fn shape(&self) -> &TargetShape {
+        &self.shape
+    }
+
+    /// The parameters.
+    pub fn parameters(&self) -> &ContactParameters {
+        &self.parameters
+    }
+
+    /// What the contact did at the last evaluation.
+    pub fn report(&self) -> &ContactReport {
+        &self.report
+    }
+
+    /// The report of the last evaluation, or [`ContactError::Tunnelling`] if a point is deeper
+    /// than the penetration limit. Call after each converged step.
+    pub fn checked_report(&self) -> Result<&ContactReport, ContactError> {
+        if self.report.max_penetration > self.parameters.penetration_limit {
+            let deepest = self
+                .report
+                .points
+                .iter()
+                .max_by(|a, b| a.penetration.total_cmp(&b.penetration))
+                .copied();
+            if let Some(a) = deepest {
+                return Err(ContactError::Tunnelling {
+                    element: a.element,
+                    point: a.point,
+                    penetration: a.penetration,
+                    limit: self.parameters.penetration_limit,
+                });
+            }
+        }
+        Ok(&self.report)
+    }
+
+    fn target_dofs(&self) -> [usize; RIGID_BODY_DOFS] {
+        std::array::from_fn(|i| self.target_offset + i)
+    }
+
+    /// Declares the entries the contact may write: every net DOF against the target's 6
+    /// (any element may touch it) and the target block. The element blocks are the net's.
+    pub fn add_pattern(&self, mesh: &Mesh, pattern: &mut PatternBuilder) -> Result<(), AncfError> {
+        let t = self.target_dofs();
+        for dof in self.net_offset..self.net_offset + mesh.dof_count() {
+            for &td in &t {
+                pattern.add(dof, td)?;
+                pattern.add(td, dof)?;
+            }
+        }
+        for el in 0..mesh.elements.len() {
+            pattern.add_block(&element_dofs(mesh, el, self.net_offset))?;
+        }
+        pattern.add_block(&t)
+    }
+
+    /// Precomputes the slots of its entries on the frozen pattern.
+    pub fn bind_pattern(&mut self, mesh: &Mesh, pattern: &SparsePattern) -> Result<(), AncfError> {
+        let t = self.target_dofs();
+        let n_el = mesh.elements.len();
+        let mut s = Slots {
+            element: Vec::with_capacity(n_el * N_DOF * N_DOF),
+            net_target: Vec::with_capacity(n_el * N_DOF * RIGID_BODY_DOFS),
+            target_net: Vec::with_capacity(n_el * N_DOF * RIGID_BODY_DOFS),
+            target: Vec::with_capacity(36),
+        };
+        let slot = |r: usize, c: usize| {
+            pattern.slot(r, c).map(|x| x as u32).ok_or_else(|| {
+                AncfError::invalid("pattern", format!("contact entry ({r}, {c}) missing"))
+            })
+        };
+        for el in 0..n_el {
+            let dofs = element_dofs(mesh, el, self.net_offset);
+            pattern.block_slots(&dofs, &mut s.element)?;
+            for &r in &dofs {
+                for &c in &t {
+                    s.net_target.push(slot(r, c)?);
+                }
+            }
+            for &r in &t {
+                for &c in &dofs {
+                    s.target_net.push(slot(r, c)?);
+                }
+            }
+        }
+        pattern.block_slots(&t, &mut s.target)?;
+        self.slots = s;
+        Ok(())
+    }
+
+    /// Makes the approach speeds of the points in contact at the last evaluation permanent for
+    /// their contact episode and forgets points that left. Call when a step is accepted (the
+    /// solver's `begin_step` of the next step).
+    pub fn commit_step(&mut self) {
+        let mut kept = HashMap::with_capacity(self.report.points.len());
+        for a in &self.report.points {
+            let key = (a.element as u32, a.point as u32);
+            if let Some(v0) = self
+                .committed
+                .get(&key)
+                .or_else(|| self.tentative.get(&key))
+            {
+                kept.insert(key, *v0);
+            }
+        }
+        self.committed = kept;
+        self.tentative.clear();
+    }
+
+    /// Adds the contact's residual and (when `matrix` is given) Newton-matrix entries.
+    ///
+    /// `q`, `v`: the net's nodal coordinates and velocities (net numbering); `target`: the
+    /// target's state; `rotation_increment`: the target's current rotation displacement ψ over
+    /// the step (its tangent operator maps `∂/∂θ` to `∂/∂ψ`); `residual`: the system's
+    /// residual `M a + g` (global numbering), to which the contact adds `-Sᵀ F` on the net,
+    /// `+F` on the target's linear rows and `-τ_body` on its rotational rows.
+    #[allow(clippy::too_many_arguments)]
+    pub fn evaluate(
+        &mut self,
+        mesh: &Mesh,
+        q: &[f64],
+        v: &[f64],
+        target: &RigidBodyState,
+        rotation_increment: &Vector3<f64>,
+        residual: &mut [f64],
+        mut matrix: Option<(&mut MatrixValues<'_>, IterationCoefficients)>,
+    ) -> Result<(), ContactError> {
+        // Broad phase.
+        self.spheres.clear();
+        for (el, element) in mesh.elements.iter().enumerate() {
+            let nodes: [[Vector3<f64>; 3]; 4] = std::array::from_fn(|k| {
+                let base = NODE_DOFS * element.nodes[k];
+                std::array::from_fn(|j| {
+                    Vector3::new(q[base + 3 * j], q[base + 3 * j + 1], q[base + 3 * j + 2])
+                })
+            });
+            let _ = el;
+            self.spheres
+                .push(self.tables[element.table].bound.element_sphere(&nodes));
+        }
+        elements_near(
+            &self.spheres,
+            &target.position,
+            self.shape.bounding_radius(),
+            &mut self.near,
+        );
+
+        let r = *target.orientation.to_rotation_matrix().matrix();
+        let rt = r.transpose();
+        let tangent = tangent_operator(rotation_increment);
+        self.report.points.clear();
+        self.report.force_on_target = Vector3::zeros();
+        self.report.torque_on_target = Vector3::zeros();
+        self.report.max_penetration = 0.0;
+        let (law, friction) = (self.parameters.law, self.parameters.friction);
+        let near = std::mem::take(&mut self.near);
+        for &el in &near {
+            let table = &self.tables[mesh.elements[el].table];
+            let e = mesh.element_coords(q, el);
+            let ed = mesh.element_coords(v, el);
+            for (sp, s) in table.shape.iter().enumerate() {
+                let p = interpolate(s, &e);
+                let key = (el as u32, sp as u32);
+                // Quick reject before the velocity and the full query.
+                if (p - target.position).norm_squared() > self.shape.bounding_radius().powi(2) {
+                    continue;
+                }
+                let p_dot = interpolate(s, &ed);
+                let v0 = match self.committed.get(&key) {
+                    Some(v0) => *v0,
+                    None => {
+                        // First contact of this episode: the approach speed at this iterate.
+                        let Some(trial) =
+                            point_force(&self.shape, &law, &friction, target, &p, &p_dot, 1.0)
+                        else {
+                            continue;
+                        };
+                        let v0 = trial.penetration_rate.max(0.0);
+                        self.tentative.insert(key, v0);
+                        v0
+                    }
+                };
+                let Some(pf) = point_force(&self.shape, &law, &friction, target, &p, &p_dot, v0)
+                else {
+                    continue;
+                };
+                let f = pf.force;
+                let d = p - target.position;
+                let tau_body = -(rt * d.cross(&f));
+                self.report.points.push(ActivePoint {
+                    element: el,
+                    point: sp,
+                    position: p,
+                    penetration: pf.penetration,
+                    normal: pf.normal,
+                    force_on_target: -f,
+                });
+                self.report.force_on_target -= f;
+                self.report.torque_on_target -= d.cross(&f);
+                self.report.max_penetration = self.report.max_penetration.max(pf.penetration);
+
+                let dofs = element_dofs(mesh, el, self.net_offset);
+                for k in 0..N_SHAPE {
+                    for c in 0..3 {
+                        residual[dofs[3 * k + c]] -= s[k] * f[c];
+                    }
+                }
+                for i in 0..3 {
+                    residual[self.target_offset + i] += f[i];
+                    residual[self.target_offset + 3 + i] -= tau_body[i];
+                }
+                let Some((m, coef)) = matrix.as_mut() else {
+                    continue;
+                };
+                let (ck, cc) = (coef.stiffness, coef.damping);
+                // Target-side derivatives of F (columns [x, ψ]) and (v, ω).
+                let f_psi = pf.d_target_rotation * tangent;
+                let fx = pf.d_target_position;
+                // Torque on the target, body frame: τ = -Rᵀ (d × F).
+                let dx = skew(&d);
+                let fs = skew(&f);
+                let u = rt * d.cross(&f);
+                let tau_p = rt * (fs - dx * pf.d_point);
+                let tau_vp = -(rt * dx * pf.d_point_velocity);
+                let tau_x = -(rt * (fs + dx * fx));
+                let tau_psi = (-skew(&u) - rt * dx * pf.d_target_rotation) * tangent;
+                let tau_v = -(rt * dx * pf.d_target_velocity);
+                let tau_w = -(rt * dx * pf.d_target_rates);
+                let kq = pf.d_point * ck + pf.d_point_velocity * cc;
+                let tq = tau_p * ck + tau_vp * cc;
+                // ∂(row)/∂(target DOF j) combined: [x | ψ] with c_K, [v | ω] with c_C.
+                let f_t: [Matrix3<f64>; 2] = [
+                    fx * ck + pf.d_target_velocity * cc,
+                    f_psi * ck + pf.d_target_rates * cc,
+                ];
+                let tau_t: [Matrix3<f64>; 2] = [tau_x * ck + tau_v * cc, tau_psi * ck + tau_w * cc];
+                let vals = m.values_mut();
+                let eb = &self.slots.element[el * N_DOF * N_DOF..(el + 1) * N_DOF * N_DOF];
+                let nt = &self.slots.net_target
+                    [el * N_DOF * RIGID_BODY_DOFS..(el + 1) * N_DOF * RIGID_BODY_DOFS];
+                let tn = &self.slots.target_net
+                    [el * N_DOF * RIGID_BODY_DOFS..(el + 1) * N_DOF * RIGID_BODY_DOFS];
+                for a in 0..N_SHAPE {
+                    if s[a] == 0.0 {
+                        continue;
+                    }
+                    for b in 0..N_SHAPE {
+                        let sab = s[a] * s[b];
+                        if sab == 0.0 {
+                            continue;
+                        }
+                        for c in 0..3 {
+                            let row = (3 * a + c) * N_DOF;
+                            for c2 in 0..3 {
+                                vals[eb[row + 3 * b + c2] as usize] -= sab * kq[(c, c2)];
+                            }
+                        }
+                    }
+                    for c in 0..3 {
+                        let row = (3 * a + c) * RIGID_BODY_DOFS;
+                        for blk in 0..2 {
+                            for j in 0..3 {
+                                vals[nt[row + 3 * blk + j] as usize] -= s[a] * f_t[blk][(c, j)];
+                            }
+                        }
+                    }
+                }
+                for i in 0..3 {
+                    for b in 0..N_SHAPE {
+                        if s[b] == 0.0 {
+                            continue;
+                        }
+                        for c2 in 0..3 {
+                            let col = 3 * b + c2;
+                            vals[tn[i * N_DOF + col] as usize] += s[b] * kq[(i, c2)];
+                            vals[tn[(3 + i) * N_DOF + col] as usize] -= s[b] * tq[(i, c2)];
+                        }
+                    }
+                    for blk in 0..2 {
+                        for j in 0..3 {
+                            vals[self.slots.target[i * 6 + 3 * blk + j] as usize] +=
+                                f_t[blk][(i, j)];
+                            vals[self.slots.target[(3 + i) * 6 + 3 * blk + j] as usize] -=
+                                tau_t[blk][(i, j)];
+                        }
+                    }
+                }
+            }
+        }
+        self.near = near;
+        self.report.active_points = self.report.points.len();
+        if !self.report.force_on_target.iter().all(|x| x.is_finite()) {
+            return Err(ContactError::NewtonDivergence {
+                iterations: 0,
+                residual: f64::NAN,
+                reason: "non-finite contact force".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The reference coupled system: a net and one free rigid target in contact, in one Newton
+/// system. DOFs: the net's (first), then the target's `[Δx (inertial), ψ (body)]`; velocities
+/// `[v (inertial), ω (body)]`. The target's attitude retraction is `q = q_n ⊗ exp(ψ)`.
+pub struct NetTargetSystem {
+    net: NetSystem,
+    target: RigidBody,
+    target_state: RigidBodyState,
+    target_base: RigidBodyState,
+    rotation_increment: Vector3<f64>,
+    target_force: Vector3<f64>,
+    target_torque: Vector3<f64>,
+    contact: NetTargetContact,
+    pattern: Option<SparsePattern>,
+}
+
+impl std::fmt::Debug for NetTargetSystem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("NetTargetSystem")
+            .field("net", &self.net)
+            .field("target", &self.target)
+            .field("target_state", &self.target_state)
+            .finish()
+    }
+}
+
+impl NetTargetSystem {
+    /// Couples `net` with the rigid `target` of `shape`, starting in `target_state`.
+    pub fn new(
+        net: NetSystem,
+        target: RigidBody,
+        shape: TargetShape,
+        target_state: RigidBodyState,
+        parameters: ContactParameters,
+    ) -> Result<Self, ContactError> {
+        let n = net.dof_count();
+        let contact = NetTargetContact::new(net.mesh(), shape, parameters, 0, n)?;
+        Ok(Self {
+            net,
+            target,
+            target_state,
+            target_base: target_state,
+            rotation_increment: Vector3::zeros(),
+            target_force: Vector3::zeros(),
+            target_torque: Vector3::zeros(),
+            contact,
+            pattern: None,
+        })
+    }
+
+    /// The net.
+    pub fn net(&self) -> &NetSystem {
+        &self.net
+    }
+    /// The net, to change loads or constraints (before building a solver for new DOFs).
+    pub fn net_mut(&mut self) -> &mut NetSystem {
+        &mut self.net
+    }
+    /// The target's mass properties.
+    pub fn target(&self) -> &RigidBody {
+        &self.target
+    }
+    /// The target's state (pose at the current configuration; velocities at the last evaluation).
+    pub fn target_state(&self) -> &RigidBodyState {
+        &self.target_state
+    }
+    /// Index of the target's first DOF.
+    pub fn target_offset(&self) -> usize {
+        self.net.dof_count()
+    }
+    /// Sets the external load on the target: force (N, inertial) and torque (N m, body frame).
+    pub fn set_target_load(&mut self, force_inertial: Vector3<f64>, torque_body: Vector3<f64>) {
+        self.target_force = force_inertial;
+        self.target_torque = torque_body;
+    }
+    /// The contact.
+    pub fn contact(&self) -> &NetTargetContact {
+        &self.contact
+    }
+    /// The contact report after a converged step, or the tunnelling error.
+    pub fn checked_report(&self) -> Result<&ContactReport, ContactError> {
+        self.contact.checked_report()
+    }
+}
+
+impl ImplicitSystem for NetTargetSystem {
+    fn dof_count(&self) -> usize {
+        self.net.dof_count() + RIGID_BODY_DOFS
+    }
+
+    fn add_pattern(&self, pattern: &mut PatternBuilder) -> Result<(), AncfError> {
+        self.net.add_pattern(pattern)?;
+        self.contact.add_pattern(self.net.mesh(), pattern)
+    }
+
+    fn bind_pattern(&mut self, pattern: &SparsePattern) -> Result<(), AncfError> {
+        self.net.bind_pattern(pattern)?;
+        self.contact.bind_pattern(self.net.mesh(), pattern)?;
+        self.pattern = Some(pattern.clone());
+        Ok(())
+    }
+
+    /// Gyroscopic, friction and rigid-body cross terms make the matrix unsymmetric.
+    fn is_symmetric(&self) -> bool {
+        false
+    }
+
+    fn begin_step(&mut self) {
+        self.net.begin_step();
+        self.target_base = self.target_state;
+        self.rotation_increment = Vector3::zeros();
+        self.contact.commit_step();
+    }
+
+    fn set_displacement(&mut self, d: &[f64]) {
+        let n = self.net.dof_count();
+        self.net.set_displacement(&d[..n]);
+        let dx = Vector3::new(d[n], d[n + 1], d[n + 2]);
+        let psi = Vector3::new(d[n + 3], d[n + 4], d[n + 5]);
+        self.rotation_increment = psi;
+        self.target_state = self.target_base.advanced(
+            &dx,
+            &psi,
+            self.target_state.velocity,
+            self.target_state.body_rates,
+        );
+    }
+
+    fn prescribed_dofs(&self) -> Vec<usize> {
+        self.net.prescribed_dofs()
+    }
+
+    fn prescribed_motion(
+        &mut self,
+        time: f64,
+        out: &mut [PrescribedMotion],
+    ) -> Result<(), AncfError> {
+        self.net.prescribed_motion(time, out)
+    }
+
+    fn evaluate(&mut self, ev: &mut Evaluation<'_>) -> Result<(), AncfError> {
+        let n = self.net.dof_count();
+        let t = &ev.velocity[n..n + RIGID_BODY_DOFS];
+        self.target_state.velocity = Vector3::new(t[0], t[1], t[2]);
+        self.target_state.body_rates = Vector3::new(t[3], t[4], t[5]);
+        let pattern = self
+            .pattern
+            .as_ref()
+            .ok_or_else(|| AncfError::invalid("pattern", "evaluate before bind_pattern"))?;
+        {
+            let (head, _) = ev.residual.split_at_mut(n);
+            let mut sub = Evaluation {
+                time: ev.time,
+                load_factor: ev.load_factor,
+                velocity: &ev.velocity[..n],
+                acceleration: &ev.acceleration[..n],
+                residual: head,
+                matrix: ev
+                    .matrix
+                    .as_mut()
+                    .map(|(m, c)| (MatrixValues::new(pattern, m.values_mut()), *c)),
+            };
+            self.net.evaluate(&mut sub)?;
+        }
+        let rb = self.target.residual(
+            &self.target_state,
+            &ev.acceleration[n..n + RIGID_BODY_DOFS],
+            &(self.target_force * ev.load_factor),
+            &(self.target_torque * ev.load_factor),
+        );
+        for i in 0..RIGID_BODY_DOFS {
+            ev.residual[n + i] += rb[i];
+        }
+        if let Some((m, c)) = ev.matrix.as_mut() {
+            let block = self.target.iteration_block(&self.target_state, c);
+            for i in 0..RIGID_BODY_DOFS {
+                for j in 0..RIGID_BODY_DOFS {
+                    m.add(n + i, n + j, block[i][j])?;
+                }
+            }
+        }
+        let q = self.net.q().to_vec();
+        let v = &ev.velocity[..n];
+        let matrix = ev.matrix.as_mut().map(|(m, c)| (m, *c));
+        self.contact
+            .evaluate(
+                self.net.mesh(),
+                &q,
+                v,
+                &self.target_state,
+                &self.rotation_increment,
+                ev.residual,
+                matrix,
+            )
+            .map_err(to_ancf)?;
+        if ev.residual.iter().any(|x| !x.is_finite()) {
+            return Err(AncfError::NonFinite {
+                what: "net-target residual",
+            });
+        }
+        Ok(())
+    }
+
+    fn store_reactions(&mut self, reactions: &[f64]) {
+        self.net.store_reactions(reactions);
+    }
+}
