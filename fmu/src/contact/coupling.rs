@@ -813,3 +813,239 @@ impl ImplicitSystem for NetTargetSystem {
         self.net.store_reactions(reactions);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ancf::material::IsotropicPlate;
+    use crate::contact::friction::Regularisation;
+    use nalgebra::UnitQuaternion;
+    use std::sync::Arc;
+
+    /// A 2 m × 2 m plate (2 × 2 elements), slightly deformed, and a rotating, moving sphere of
+    /// radius 0.5 m pressed 3 cm into it.
+    fn system(friction: Friction, centre: Vector3<f64>) -> NetTargetSystem {
+        let mesh = Mesh::rectangular_plate(2.0, 2.0, 2, 2).unwrap();
+        let material = Arc::new(IsotropicPlate::new(2e9, 0.3, 0.01, 1000.0).unwrap());
+        let mut net = NetSystem::new(mesh, material);
+        let mut q = net.q().to_vec();
+        for n in 0..q.len() / 9 {
+            let (x, y) = (q[9 * n], q[9 * n + 1]);
+            q[9 * n + 2] += 0.004 * (x * 1.3).sin() * (y * 0.7).cos();
+            q[9 * n + 5] += 0.003 * x;
+            q[9 * n + 8] -= 0.002 * y;
+        }
+        net.set_configuration(&q).unwrap();
+        let target = RigidBody::new(
+            5.0,
+            Matrix3::new(0.6, 0.02, 0.0, 0.02, 0.5, -0.01, 0.0, -0.01, 0.55),
+        )
+        .unwrap();
+        let mut state = RigidBodyState::at_rest(centre);
+        state.orientation = UnitQuaternion::from_scaled_axis(Vector3::new(0.3, -0.2, 0.5));
+        let parameters = ContactParameters {
+            friction,
+            ..ContactParameters::default()
+        };
+        NetTargetSystem::new(
+            net,
+            target,
+            TargetShape::sphere(0.5).unwrap(),
+            state,
+            parameters,
+        )
+        .unwrap()
+    }
+
+    struct Harness {
+        sys: NetTargetSystem,
+        pattern: SparsePattern,
+        v: Vec<f64>,
+        a: Vec<f64>,
+        d: Vec<f64>,
+    }
+
+    impl Harness {
+        fn new(sys: NetTargetSystem) -> Self {
+            let mut sys = sys;
+            let n = sys.dof_count();
+            let mut pb = PatternBuilder::new(n);
+            sys.add_pattern(&mut pb).unwrap();
+            let pattern = pb.build();
+            sys.bind_pattern(&pattern).unwrap();
+            let v: Vec<f64> = (0..n).map(|i| 0.05 * ((i as f64) * 0.77).sin()).collect();
+            let a: Vec<f64> = (0..n).map(|i| 0.3 * ((i as f64) * 1.31).cos()).collect();
+            let mut d: Vec<f64> = (0..n).map(|i| 1e-3 * ((i as f64) * 0.53).sin()).collect();
+            // A visible rotation increment so the tangent operator matters.
+            d[n - 3..].copy_from_slice(&[0.05, -0.08, 0.03]);
+            sys.begin_step();
+            Self {
+                sys,
+                pattern,
+                v,
+                a,
+                d,
+            }
+        }
+
+        fn residual(&mut self, c: Option<IterationCoefficients>) -> (Vec<f64>, Vec<f64>) {
+            let n = self.sys.dof_count();
+            self.sys.set_displacement(&self.d);
+            let mut r = vec![0.0; n];
+            let mut vals = vec![0.0; self.pattern.nnz()];
+            let mut ev = Evaluation {
+                time: 0.0,
+                load_factor: 1.0,
+                velocity: &self.v,
+                acceleration: &self.a,
+                residual: &mut r,
+                matrix: c.map(|c| (MatrixValues::new(&self.pattern, &mut vals), c)),
+            };
+            self.sys.evaluate(&mut ev).unwrap();
+            (r, vals)
+        }
+
+        fn entry(&self, vals: &[f64], i: usize, j: usize) -> f64 {
+            self.pattern.slot(i, j).map_or(0.0, |s| vals[s])
+        }
+    }
+
+    /// Checks the matrix with coefficients `which` against central differences of the residual
+    /// with respect to the displacements (`which = K`) or velocities (`which = C`).
+    fn check_jacobian(h: &mut Harness, velocity: bool) -> f64 {
+        let n = h.sys.dof_count();
+        let coef = if velocity {
+            IterationCoefficients {
+                mass: 0.0,
+                damping: 1.0,
+                stiffness: 0.0,
+            }
+        } else {
+            IterationCoefficients {
+                mass: 0.0,
+                damping: 0.0,
+                stiffness: 1.0,
+            }
+        };
+        let (_, vals) = h.residual(Some(coef));
+        let scale = vals.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        let mut worst = 0.0_f64;
+        for j in 0..n {
+            let step = if velocity { 1e-6 } else { 1e-7 };
+            let x0 = if velocity { h.v[j] } else { h.d[j] };
+            let set = |h: &mut Harness, x: f64| {
+                if velocity {
+                    h.v[j] = x
+                } else {
+                    h.d[j] = x
+                }
+            };
+            set(h, x0 + step);
+            let (rp, _) = h.residual(None);
+            set(h, x0 - step);
+            let (rm, _) = h.residual(None);
+            set(h, x0);
+            for i in 0..n {
+                let fd = (rp[i] - rm[i]) / (2.0 * step);
+                worst = worst.max((fd - h.entry(&vals, i, j)).abs() / scale);
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn contact_jacobian_matches_finite_differences() {
+        for (regularisation, slip) in [(Regularisation::Linear, 0.02), (Regularisation::Tanh, 0.5)]
+        {
+            let friction = Friction {
+                coefficient: 0.3,
+                slip_speed: slip,
+                regularisation,
+            };
+            let mut h = Harness::new(system(friction, Vector3::new(1.01, 0.98, 0.5 - 0.045)));
+            let _ = h.residual(None);
+            // Freeze the first-contact approach speeds, as a converged step would.
+            h.sys.contact.commit_step();
+            let _ = h.residual(None);
+            let active = h.sys.contact.report().active_points;
+            assert!(active >= 3, "only {active} points in contact");
+            let k = check_jacobian(&mut h, false);
+            let c = check_jacobian(&mut h, true);
+            assert!(
+                k < 1e-6 && c < 1e-6,
+                "{regularisation:?}: stiffness error {k:e}, damping error {c:e}"
+            );
+        }
+    }
+
+    #[test]
+    fn no_force_when_separated() {
+        // The same sphere 1 cm above the plate: the residual is the net's alone and the target's
+        // rows are m a, J ω̇ + ω × J ω.
+        let mut h = Harness::new(system(
+            Friction::default(),
+            Vector3::new(1.07, 0.9, 0.5 + 0.03),
+        ));
+        let (r, _) = h.residual(None);
+        assert_eq!(h.sys.contact.report().active_points, 0);
+        assert_eq!(h.sys.contact.report().force_on_target, Vector3::zeros());
+        let n = h.sys.dof_count();
+        let rb = h.sys.target.residual(
+            h.sys.target_state(),
+            &h.a[n - 6..],
+            &Vector3::zeros(),
+            &Vector3::zeros(),
+        );
+        for i in 0..6 {
+            assert!((r[n - 6 + i] - rb[i]).abs() < 1e-14);
+        }
+        let mut net_only = vec![0.0; n - 6];
+        let mut ev = Evaluation {
+            time: 0.0,
+            load_factor: 1.0,
+            velocity: &h.v[..n - 6],
+            acceleration: &h.a[..n - 6],
+            residual: &mut net_only,
+            matrix: None,
+        };
+        h.sys.net.evaluate(&mut ev).unwrap();
+        assert_eq!(&r[..n - 6], &net_only[..]);
+    }
+
+    #[test]
+    fn action_equals_reaction_in_force_and_moment() {
+        // The generalised forces on the net sum to the force on the target, and their moment
+        // (nodal positions; slopes carry none for a rigid sum) matches the target's moment.
+        let mut h = Harness::new(system(
+            Friction::default(),
+            Vector3::new(1.01, 0.98, 0.5 - 0.045),
+        ));
+        let n = h.sys.dof_count();
+        h.v[n - 4] = -0.2; // the sphere moves into the plate
+        let (_, _) = h.residual(None);
+        let rep = h.sys.contact.report().clone();
+        assert!(rep.active_points >= 3);
+        let sum: Vector3<f64> = rep.points.iter().map(|p| p.force_on_target).sum();
+        assert!(sum.norm() > 100.0, "{sum:?}");
+        assert!((sum - rep.force_on_target).norm() < 1e-9 * sum.norm());
+        // Zero total moment of the action-reaction pairs about any point.
+        let o = Vector3::new(3.0, -1.0, 2.0);
+        let on_target = rep.torque_about(&o);
+        let x = h.sys.target_state().position;
+        let via_centre = rep.torque_on_target + (x - o).cross(&rep.force_on_target);
+        assert!((on_target - via_centre).norm() < 1e-9 * on_target.norm());
+        assert!(rep.max_penetration > 0.0 && rep.max_penetration < 0.05);
+        assert!(h.sys.checked_report().is_ok());
+    }
+
+    #[test]
+    fn tunnelling_is_an_error_naming_the_point() {
+        let mut sys = system(Friction::default(), Vector3::new(1.07, 0.9, 0.5 - 0.08));
+        sys.contact.parameters.penetration_limit = 0.05;
+        let mut h = Harness::new(sys);
+        let _ = h.residual(None);
+        let err = h.sys.checked_report().unwrap_err();
+        assert!(matches!(err, ContactError::Tunnelling { penetration, .. } if penetration > 0.05));
+        assert!(err.to_string().contains("contact.max_penetration"));
+    }
+}
