@@ -376,8 +376,10 @@ impl DescriptionBuilder {
         }
         if let Some(e) = &self.default_experiment {
             let ok_step = e.step_size.is_none_or(|h| h.is_finite() && h > 0.0);
-            if !(e.start_time.is_finite() && e.stop_time.is_finite() && e.stop_time > e.start_time)
-                || !ok_step
+            if !(e.start_time.is_finite()
+                && e.stop_time.is_finite()
+                && e.stop_time > e.start_time
+                && ok_step)
             {
                 return err(format!(
                     "DefaultExperiment start {} stop {} step {:?}: need finite start < stop and step > 0",

@@ -142,7 +142,8 @@ fn illegal_call_sequences_are_errors_with_a_log_line() {
     let mut v = 0.0f64;
     let vp = &mut v as *mut f64 as usize;
     // (name, call) pairs that are illegal in state Instantiated.
-    let calls: Vec<(&str, Box<dyn Fn(*mut c_void) -> Status>)> = vec![
+    type Boxed<'a> = Box<dyn Fn(*mut c_void) -> Status + 'a>;
+    let calls: Vec<(&str, Boxed)> = vec![
         (
             "fmi2ExitInitializationMode",
             Box::new(|c| unsafe { f::fmi2ExitInitializationMode::<L>(c) }),
