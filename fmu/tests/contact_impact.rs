@@ -1,0 +1,215 @@
+//! Net-target contact through the implicit generalized-alpha solver: a ball dropped on a stiff,
+//! supported plate (restitution of each damping law, Hertz peak force and duration) and a
+//! target striking a free-floating net (momentum conservation).
+
+use nalgebra::{Matrix3, Vector3};
+use netpocket::ancf::constraints::NodeCoordinates;
+use netpocket::ancf::dynamics::{DynamicSolver, GeneralizedAlpha};
+use netpocket::ancf::material::IsotropicPlate;
+use netpocket::ancf::mesh::Mesh;
+use netpocket::ancf::net::NetSystem;
+use netpocket::ancf::newton::NewtonOptions;
+use netpocket::ancf::system::ImplicitSystem;
+use netpocket::contact::coupling::{ContactParameters, NetTargetSystem};
+use netpocket::contact::friction::Friction;
+use netpocket::contact::law::{hertz_impact, DampingLaw, NormalLaw};
+use netpocket::contact::shape::TargetShape;
+use netpocket::rigid_body::{RigidBody, RigidBodyState};
+use std::sync::Arc;
+
+/// Outcome of one drop.
+struct Drop {
+    rebound_ratio: f64,
+    peak_force: f64,
+    duration: f64,
+}
+
+/// A 1 kg ball of radius 0.1 m hits, at `speed`, a 1 m × 1 m steel plate 5 cm thick clamped on
+/// its four edges, exactly above one contact point (no gravity: the impact speed is `speed`).
+fn drop_ball(law: NormalLaw, speed: f64, steps_per_contact: f64) -> Drop {
+    let mesh = Mesh::rectangular_plate(1.0, 1.0, 2, 2).unwrap();
+    let plate = Arc::new(IsotropicPlate::new(200e9, 0.3, 0.05, 7800.0).unwrap());
+    let mut net = NetSystem::new(mesh, plate);
+    for edge in ["edge_x0", "edge_x1", "edge_y0", "edge_y1"] {
+        net.fix_node_set(edge, NodeCoordinates::All).unwrap();
+    }
+    let (radius, mass) = (0.1, 1.0);
+    let ball = RigidBody::with_principal_inertia(mass, [0.4 * mass * radius * radius; 3]).unwrap();
+    // Contact point (i, j) = (3, 3) of element 0 (4 × 4 per element of 0.5 m) is at (0.4375, 0.4375).
+    let gap = 2e-4;
+    let mut state = RigidBodyState::at_rest(Vector3::new(0.4375, 0.4375, radius + gap));
+    state.velocity = Vector3::new(0.0, 0.0, -speed);
+    let parameters = ContactParameters {
+        law,
+        friction: Friction {
+            coefficient: 0.0,
+            ..Friction::default()
+        },
+        ..ContactParameters::default()
+    };
+    let shape = TargetShape::sphere(radius).unwrap();
+    let sys = NetTargetSystem::new(net, ball, shape, state, parameters).unwrap();
+    let n = sys.dof_count();
+    let mut v = vec![0.0; n];
+    v[n - 4] = -speed;
+    let (_, _, t_c) = hertz_impact(law.stiffness, mass, speed);
+    let h = t_c / steps_per_contact;
+    let opts = NewtonOptions {
+        residual_tolerance: 1e-9,
+        ..NewtonOptions::default()
+    };
+    let mut solver = DynamicSolver::with_velocity(
+        sys,
+        0.0,
+        h,
+        GeneralizedAlpha::new(1.0).unwrap(),
+        opts,
+        Some(&v),
+    )
+    .unwrap();
+    let (mut peak, mut active_steps, mut started) = (0.0_f64, 0usize, false);
+    for _ in 0..(3.0 * steps_per_contact) as usize {
+        solver.step().unwrap();
+        let rep = solver.system().checked_report().unwrap();
+        if rep.active_points > 0 {
+            assert_eq!(rep.active_points, 1, "the ball should touch one point");
+            started = true;
+            active_steps += 1;
+            peak = peak.max(rep.force_on_target.norm());
+        } else if started {
+            break;
+        }
+    }
+    assert!(started);
+    let vz = solver.velocity()[n - 4];
+    Drop {
+        rebound_ratio: vz / speed,
+        peak_force: peak,
+        duration: active_steps as f64 * h,
+    }
+}
+
+#[test]
+fn ball_on_stiff_plate_matches_hertz_peak_force_and_duration() {
+    let law = NormalLaw {
+        restitution: 1.0,
+        ..NormalLaw::default()
+    };
+    let speed = 1.0;
+    let (_, f_max, t_c) = hertz_impact(law.stiffness, 1.0, speed);
+    let d = drop_ball(law, speed, 200.0);
+    eprintln!(
+        "elastic drop: rebound {:.4}, F_max {:.1} N (Hertz {:.1}), duration {:.3} ms (Hertz {:.3})",
+        d.rebound_ratio,
+        d.peak_force,
+        f_max,
+        d.duration * 1e3,
+        t_c * 1e3
+    );
+    assert!((d.peak_force / f_max - 1.0).abs() < 0.05);
+    assert!((d.duration / t_c - 1.0).abs() < 0.05);
+    assert!((d.rebound_ratio - 1.0).abs() < 0.05);
+}
+
+#[test]
+fn ball_on_stiff_plate_rebounds_with_the_set_restitution() {
+    for (damping, e) in [
+        (DampingLaw::HuntCrossley, 0.9),
+        (DampingLaw::LankaraniNikravesh, 0.9),
+        (DampingLaw::Flores, 0.7),
+        (DampingLaw::Gonthier, 0.5),
+    ] {
+        let law = NormalLaw {
+            restitution: e,
+            damping,
+            ..NormalLaw::default()
+        };
+        let d = drop_ball(law, 1.0, 100.0);
+        eprintln!("{damping:?}: e set {e}, measured {:.4}", d.rebound_ratio);
+        assert!(
+            (d.rebound_ratio / e - 1.0).abs() < 0.05,
+            "{damping:?}: {} vs {e}",
+            d.rebound_ratio
+        );
+    }
+}
+
+#[test]
+fn target_striking_a_free_net_conserves_momentum() {
+    // A free 4 m × 4 m membrane (no supports, no loads; 2 kg/m², 2e5 N/m: an isotropic
+    // stand-in for the net, see the report on the tension-only Kevlar law) struck off-centre and
+    // obliquely by a spinning 20 kg sphere of radius 0.8 m, with friction.
+    let mesh = Mesh::rectangular_plate(4.0, 4.0, 4, 4).unwrap();
+    let net = NetSystem::new(
+        mesh,
+        Arc::new(IsotropicPlate::new(1e8, 0.3, 2e-3, 1000.0).unwrap()),
+    );
+    let target = RigidBody::new(
+        20.0,
+        Matrix3::new(5.2, 0.1, 0.0, 0.1, 5.0, 0.2, 0.0, 0.2, 4.9),
+    )
+    .unwrap();
+    let mut state = RigidBodyState::at_rest(Vector3::new(1.7, 2.2, 0.8 + 0.01));
+    state.velocity = Vector3::new(0.1, -0.05, -0.5);
+    state.body_rates = Vector3::new(0.3, -0.2, 0.5);
+    let parameters = ContactParameters::default();
+    let sys = NetTargetSystem::new(
+        net,
+        target,
+        TargetShape::sphere(0.8).unwrap(),
+        state,
+        parameters,
+    )
+    .unwrap();
+    let n = sys.dof_count();
+    let mut v = vec![0.0; n];
+    v[n - 6..n - 3].copy_from_slice(state.velocity.as_slice());
+    v[n - 3..].copy_from_slice(state.body_rates.as_slice());
+    let opts = NewtonOptions {
+        residual_tolerance: 1e-9,
+        ..NewtonOptions::default()
+    };
+    let mut solver = DynamicSolver::with_velocity(
+        sys,
+        0.0,
+        1e-3,
+        GeneralizedAlpha::new(0.8).unwrap(),
+        opts,
+        Some(&v),
+    )
+    .unwrap();
+    let momenta = |s: &DynamicSolver<NetTargetSystem>| {
+        let sys = s.system();
+        let vel = s.velocity();
+        let mut ts = *sys.target_state();
+        ts.velocity = Vector3::new(vel[n - 6], vel[n - 5], vel[n - 4]);
+        ts.body_rates = Vector3::new(vel[n - 3], vel[n - 2], vel[n - 1]);
+        let p = Vector3::from(sys.net().linear_momentum(&vel[..n - 6]))
+            + sys.target().linear_momentum(&ts);
+        let l = Vector3::from(sys.net().angular_momentum(&vel[..n - 6]))
+            + sys.target().angular_momentum(&ts);
+        (p, l)
+    };
+    let (p0, l0) = momenta(&solver);
+    let (mut max_points, mut max_force, mut dp, mut dl) = (0, 0.0_f64, 0.0_f64, 0.0_f64);
+    for _ in 0..300 {
+        solver.step().unwrap();
+        let rep = solver.system().checked_report().unwrap();
+        max_points = max_points.max(rep.active_points);
+        max_force = max_force.max(rep.force_on_target.norm());
+        let (p, l) = momenta(&solver);
+        dp = dp.max((p - p0).norm());
+        dl = dl.max((l - l0).norm());
+    }
+    eprintln!(
+        "free net: up to {max_points} points, {max_force:.1} N; |P0| {:.3}, max |ΔP| {dp:.2e}; |L0| {:.3}, max |ΔL| {dl:.2e}",
+        p0.norm(),
+        l0.norm()
+    );
+    assert!(
+        max_points >= 1 && max_force > 100.0,
+        "the impact did happen"
+    );
+    assert!(dp < 1e-8 * p0.norm(), "linear momentum drift {dp:e}");
+    assert!(dl < 1e-6 * l0.norm(), "angular momentum drift {dl:e}");
+}
