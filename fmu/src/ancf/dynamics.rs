@@ -329,7 +329,10 @@ impl<S: ImplicitSystem> DynamicSolver<S> {
         let opts = self.options;
         let mut prev: Option<f64> = None;
         let (mut res, mut inc) = (f64::INFINITY, f64::INFINITY);
-        for it in 0..opts.max_iterations {
+        let mut fresh_step = false;
+        let mut backtracks = 0;
+        let mut it = 0;
+        while it < opts.max_iterations {
             let refactor = full_newton
                 || !self.core.factor.is_factorized()
                 || self.core.since_factor >= opts.max_iterations_per_factorization;
@@ -344,7 +347,18 @@ impl<S: ImplicitSystem> DynamicSolver<S> {
             if res <= opts.residual_tolerance {
                 return Ok(self.finish(t1, it, res));
             }
-            if !refactor && prev.is_some_and(|r| res > opts.refactor_ratio * r) {
+            // Backtracking: a step computed with a fresh matrix that increased the residual is
+            // halved (at most 4 times per step; the residual is re-evaluated, not refactored).
+            if let Some(r0) = prev {
+                if fresh_step && res > r0 && backtracks < 4 {
+                    backtracks += 1;
+                    self.apply_increment(-0.5, da, coef);
+                    self.core.dx.iter_mut().for_each(|x| *x *= 0.5);
+                    continue;
+                }
+            }
+            let stale = !refactor && prev.is_some_and(|r| res > opts.refactor_ratio * r);
+            if stale {
                 res = self.core.evaluate(
                     &mut self.system,
                     t1,
@@ -354,19 +368,12 @@ impl<S: ImplicitSystem> DynamicSolver<S> {
                     Some(coef),
                 )?;
             }
+            fresh_step = refactor || stale;
             inc = self.core.solve()?;
-            let mut dmax = 0.0f64;
-            for i in 0..self.displacement.len() {
-                let dx = self.core.dx[i];
-                self.displacement[i] += dx;
-                self.velocity[i] += coef.damping * dx;
-                self.acceleration[i] += coef.mass * dx;
-                self.algorithmic[i] += da * coef.mass * dx;
-                dmax = dmax.max(self.displacement[i].abs());
-            }
-            self.system.set_displacement(&self.displacement);
+            let dmax = self.apply_increment(1.0, da, coef);
+            it += 1;
             if inc <= opts.increment_tolerance + opts.relative_increment_tolerance * dmax {
-                return Ok(self.finish(t1, it + 1, res));
+                return Ok(self.finish(t1, it, res));
             }
             prev = Some(res);
         }
@@ -376,6 +383,22 @@ impl<S: ImplicitSystem> DynamicSolver<S> {
             increment: inc,
             reason: "no convergence within max_iterations",
         })
+    }
+
+    /// Adds `scale * dx` to the displacement and the consistent velocity and accelerations;
+    /// returns `|d|_inf`.
+    fn apply_increment(&mut self, scale: f64, da: f64, coef: IterationCoefficients) -> f64 {
+        let mut dmax = 0.0f64;
+        for i in 0..self.displacement.len() {
+            let dx = scale * self.core.dx[i];
+            self.displacement[i] += dx;
+            self.velocity[i] += coef.damping * dx;
+            self.acceleration[i] += coef.mass * dx;
+            self.algorithmic[i] += da * coef.mass * dx;
+            dmax = dmax.max(self.displacement[i].abs());
+        }
+        self.system.set_displacement(&self.displacement);
+        dmax
     }
 
     fn finish(&mut self, t1: f64, iterations: usize, residual: f64) -> StepReport {
@@ -388,5 +411,221 @@ impl<S: ImplicitSystem> DynamicSolver<S> {
             residual,
             retried: false,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ancf::constraints::NodeCoordinates;
+    use crate::ancf::loads::{Loads, Pressure, PressureDirection};
+    use crate::ancf::material::NetPlate;
+    use crate::ancf::mesh::{Mesh, PocketGeometry};
+    use crate::ancf::net::NetSystem;
+    use crate::ancf::statics::tests::square_plate;
+    use crate::ancf::statics::StaticSolver;
+    use std::sync::Arc;
+
+    #[test]
+    fn undamped_plate_vibration_keeps_its_energy_for_10_s() {
+        let (mut net, _) = square_plate(4, false);
+        net.set_loads(Loads {
+            pressure: Some(Pressure {
+                value: 1000.0,
+                direction: PressureDirection::Fixed([0.0, 0.0, 1.0]),
+            }),
+            ..Loads::default()
+        })
+        .unwrap();
+        let mut s = StaticSolver::new(net, NewtonOptions::default()).unwrap();
+        s.solve(0.0, 1).unwrap();
+        let mut net = s.into_system();
+        net.set_loads(Loads::default()).unwrap();
+        let e0 = net.strain_energy();
+        let opts = NewtonOptions {
+            residual_tolerance: 1e-9,
+            ..NewtonOptions::default()
+        };
+        let mut dynsolver =
+            DynamicSolver::new(net, 0.0, 1e-3, GeneralizedAlpha::new(1.0).unwrap(), opts).unwrap();
+        let mut worst = 0.0f64;
+        let mut min_strain = f64::INFINITY;
+        for _ in 0..10_000 {
+            dynsolver.step().unwrap();
+            let sys = dynsolver.system();
+            let u = sys.strain_energy();
+            let e = sys.kinetic_energy(dynsolver.velocity()) + u;
+            worst = worst.max((e - e0).abs() / e0);
+            min_strain = min_strain.min(u / e0);
+        }
+        let st = dynsolver.stats();
+        eprintln!("plate energy drift over 10 s: {worst:e}; min U/E0 {min_strain}; {st:?}");
+        assert!(min_strain < 0.05, "the plate must actually vibrate");
+        assert!(worst < 1e-3, "energy drift {worst}");
+        assert!(
+            st.factorizations < st.iterations / 10,
+            "the factorisation must be reused"
+        );
+    }
+
+    fn spinning_pocket(rho_inf: f64, h: f64, steps: usize) -> (f64, f64, f64) {
+        let mesh = Mesh::pocket(&PocketGeometry::with_element_size(2.0)).unwrap();
+        let net = NetSystem::new(mesh, Arc::new(NetPlate::kevlar_default()));
+        let v = net.rigid_velocity([0.01, -0.02, 0.0], [0.0, 0.3, 0.0]);
+        let p0 = net.linear_momentum(&v);
+        let l0 = net.angular_momentum(&v);
+        let mut s = DynamicSolver::with_velocity(
+            net,
+            0.0,
+            h,
+            GeneralizedAlpha::new(rho_inf).unwrap(),
+            NewtonOptions::default(),
+            Some(&v),
+        )
+        .unwrap();
+        let (mut dp, mut dl) = (0.0f64, 0.0f64);
+        for _ in 0..steps {
+            s.step().unwrap();
+            let p = s.system().linear_momentum(s.velocity());
+            let l = s.system().angular_momentum(s.velocity());
+            for i in 0..3 {
+                dp = dp.max((p[i] - p0[i]).abs());
+                dl = dl.max((l[i] - l0[i]).abs());
+            }
+        }
+        let pn = (p0[0].powi(2) + p0[1].powi(2) + p0[2].powi(2)).sqrt();
+        let ln = (l0[0].powi(2) + l0[1].powi(2) + l0[2].powi(2)).sqrt();
+        let stretch = s.system().strain_energy();
+        (dp / pn, dl / ln, stretch)
+    }
+
+    #[test]
+    fn free_spinning_pocket_keeps_linear_and_angular_momentum() {
+        let mut errors = Vec::new();
+        for (rho, h, steps) in [(0.8, 5e-3, 60), (0.8, 2.5e-3, 120), (1.0, 5e-3, 60)] {
+            let (dp, dl, u) = spinning_pocket(rho, h, steps);
+            errors.push(dl);
+            eprintln!(
+                "pocket spin rho_inf {rho}: relative momentum errors P {dp:e}, L {dl:e}; U = {u} J"
+            );
+            assert!(u > 0.0, "the spin must load the hoop threads");
+            assert!(dp < 1e-9, "linear momentum {dp}");
+            // generalized-alpha conserves P exactly; L to its accuracy (measured 2.3e-7, 7e-8
+            // and 6e-7 over 0.3 s)
+            assert!(dl < 1e-5, "angular momentum {dl}");
+        }
+        assert!(
+            errors[1] < errors[0],
+            "L error must shrink with the step: {errors:?}"
+        );
+    }
+
+    #[test]
+    fn hanging_pocket_reactions_carry_its_weight() {
+        // Rods and root ring held (position and slope along the rod), body force along the axis:
+        // the reactions at the prescribed positions sum to the weight; dynamic run with damping
+        // settles towards it too.
+        let mesh = Mesh::pocket(&PocketGeometry::with_element_size(2.0)).unwrap();
+        let mut net = NetSystem::new(mesh, Arc::new(NetPlate::kevlar_default()));
+        for k in 0..8 {
+            net.fix_node_set(&format!("rod_{k}"), NodeCoordinates::PositionAndSlopeY)
+                .unwrap();
+        }
+        net.fix_node_set("root_ring", NodeCoordinates::Position)
+            .unwrap();
+        let g = [0.0, -2.0, 0.0];
+        net.set_loads(Loads {
+            body_acceleration: g,
+            ..Loads::default()
+        })
+        .unwrap();
+        let weight = net.total_mass() * 2.0;
+        let mut s = DynamicSolver::new(
+            net,
+            0.0,
+            5e-3,
+            GeneralizedAlpha::new(0.7).unwrap(),
+            NewtonOptions::default(),
+        )
+        .unwrap();
+        for _ in 0..20 {
+            s.step().unwrap();
+        }
+        // reactions balance weight plus inertia: sum_y R = -F_body_y + (M a)_y total
+        let dofs = s.prescribed_dofs().to_vec();
+        let ry: f64 = dofs
+            .iter()
+            .zip(s.reactions())
+            .filter(|(&d, _)| d % 9 == 1)
+            .map(|(_, r)| *r)
+            .sum();
+        let sys = s.system();
+        let a = s.acceleration();
+        let inertia_y = sys.linear_momentum(a)[1]; // Σ M a (y) over the whole net
+                                                   // Newton: Σ_free r = 0 and Σ_prescribed r = R, so Σ (M a)_y - m g_y = R_y
+        assert!(
+            (ry - (inertia_y + weight)).abs() < 1e-6 * weight,
+            "R_y {ry} vs M a {inertia_y} + weight {weight}"
+        );
+        // reading the constraint reactions from the system gives the same numbers
+        assert_eq!(sys.constraints().reactions(), s.reactions());
+    }
+
+    #[test]
+    fn bad_parameters_and_failures_are_errors() {
+        assert!(matches!(
+            GeneralizedAlpha::new(1.5),
+            Err(AncfError::InvalidParameter {
+                name: "rho_inf",
+                ..
+            })
+        ));
+        let mesh = Mesh::rectangular_plate(1.0, 1.0, 2, 2).unwrap();
+        let net = NetSystem::new(mesh, Arc::new(NetPlate::kevlar_default()));
+        let r = DynamicSolver::new(
+            net,
+            0.0,
+            -1.0,
+            GeneralizedAlpha::new(0.8).unwrap(),
+            NewtonOptions::default(),
+        );
+        assert!(matches!(
+            r,
+            Err(AncfError::InvalidParameter {
+                name: "step_size",
+                ..
+            })
+        ));
+        // one Newton iteration allowed and a tolerance nobody meets: a NewtonFailed error, state kept
+        let mesh = Mesh::rectangular_plate(1.0, 1.0, 2, 2).unwrap();
+        let mut net = NetSystem::new(mesh, Arc::new(NetPlate::kevlar_default()));
+        net.set_loads(Loads {
+            point_forces: vec![(4, [0.0, 0.0, 50.0])],
+            ..Loads::default()
+        })
+        .unwrap();
+        let opts = NewtonOptions {
+            max_iterations: 1,
+            residual_tolerance: 0.0,
+            increment_tolerance: 0.0,
+            relative_increment_tolerance: 0.0,
+            ..NewtonOptions::default()
+        };
+        let mut s =
+            DynamicSolver::new(net, 0.0, 1e-2, GeneralizedAlpha::new(0.8).unwrap(), opts).unwrap();
+        let q0 = s.system().q().to_vec();
+        match s.step() {
+            Err(AncfError::NewtonFailed {
+                iterations,
+                residual,
+                ..
+            }) => {
+                assert_eq!(iterations, 1);
+                assert!(residual.is_finite());
+            }
+            other => panic!("expected NewtonFailed, got {other:?}"),
+        }
+        assert_eq!(s.system().q(), &q0[..]);
+        assert_eq!(s.time(), 0.0);
     }
 }

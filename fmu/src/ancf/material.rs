@@ -153,7 +153,11 @@ impl NetPlate {
 
     /// A net of `thread_diameter` (m) at `mesh_spacing` (m) made of a fibre of
     /// `youngs_modulus` (Pa) and `density` (kg/m^3), with the default regularisation
-    /// (compression 1e-3, smoothing strain 1e-5, shear 1e-2, twist 1e-2).
+    /// (compression 1e-2, smoothing strain 1e-4, shear 1e-2, twist 1e-2).
+    ///
+    /// The regularisation defaults are a measured trade-off: on the free spinning 2 m pocket
+    /// (5 ms steps, rho_inf = 0.8) Newton needs about 19 iterations and 9 factorisations per step
+    /// with (1e-3, 1e-5), 6 and 0.7 with (1e-2, 1e-4), 3.7 and 0.2 with (1e-2, 1e-3).
     pub fn new(
         thread_diameter: f64,
         mesh_spacing: f64,
@@ -165,8 +169,8 @@ impl NetPlate {
             mesh_spacing,
             youngs_modulus,
             density,
-            1e-3,
-            1e-5,
+            1e-2,
+            1e-4,
             1e-2,
             1e-2,
         )
@@ -346,9 +350,9 @@ mod tests {
         let net = NetPlate::kevlar_default();
         let (nt, _) = net.membrane(&[1e-3, 0.0, 0.0]);
         let (nc, kc) = net.membrane(&[-1e-3, 0.0, 0.0]);
-        assert!(nt[0] > 0.99 * net.membrane_stiffness() * 1e-3);
-        assert!(nc[0] < 0.0 && nc[0].abs() <= 1.01e-3 * nt[0]);
-        assert!(kc[0][0] <= 1.001e-3 * net.membrane_stiffness());
+        assert!(nt[0] > 0.94 * net.membrane_stiffness() * 1e-3);
+        assert!(nc[0] < 0.0 && nc[0].abs() <= 1.1 * net.compression_fraction * nt[0]);
+        assert!(kc[0][0] <= 1.001 * net.compression_fraction * net.membrane_stiffness());
     }
 
     #[test]

@@ -45,9 +45,9 @@ impl Default for NewtonOptions {
     fn default() -> Self {
         Self {
             max_iterations: 30,
-            residual_tolerance: 1e-8,
+            residual_tolerance: 1e-6,
             increment_tolerance: 1e-12,
-            relative_increment_tolerance: 1e-8,
+            relative_increment_tolerance: 1e-6,
             refactor_ratio: 0.5,
             max_iterations_per_factorization: 20,
             full_newton: false,

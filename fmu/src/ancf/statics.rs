@@ -293,16 +293,19 @@ pub(crate) mod tests {
             let f = force(lambda);
             assert!((f - exact).abs() < 1e-6 * exact, "F {f} vs {exact}");
             let linear = a11 * w * (lambda - 1.0);
-            assert!(
-                (f - linear).abs() < 0.02 * linear,
-                "F {f} vs EA eps {linear}"
-            );
+            // the smoothed switch lowers N by A11 delta / 2: 5 % at 0.1 % strain, 0.5 % at 1 %
+            if lambda > 1.005 {
+                assert!(
+                    (f - linear).abs() < 0.02 * linear,
+                    "F {f} vs EA eps {linear}"
+                );
+            }
         }
         // compression: the threads carry (almost) nothing
         let ft = force(1.01);
         let fc = force(0.99);
         assert!(
-            fc < 0.0 && fc.abs() < 1.1e-3 * ft,
+            fc < 0.0 && fc.abs() < 1.1 * net_m.compression_fraction * ft,
             "compressive {fc} vs tensile {ft}"
         );
     }
