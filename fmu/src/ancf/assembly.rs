@@ -184,7 +184,7 @@ impl<'a> MatrixValues<'a> {
 
 enum Numeric {
     Llt(Llt<usize, f64>),
-    Lu(Lu<usize, f64>),
+    Lu(Box<Lu<usize, f64>>),
 }
 
 /// Which factorisation [`SparseFactor::factorize`] produced.
@@ -290,7 +290,7 @@ impl SparseFactor {
                 reason: format!("LU: {e:?}"),
             }
         })?;
-        self.numeric = Some(Numeric::Lu(lu));
+        self.numeric = Some(Numeric::Lu(Box::new(lu)));
         Ok(FactorKind::Lu)
     }
 
