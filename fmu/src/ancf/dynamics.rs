@@ -571,6 +571,105 @@ mod tests {
         assert_eq!(sys.constraints().reactions(), s.reactions());
     }
 
+    fn held_pocket(full_newton: bool) -> DynamicSolver<NetSystem> {
+        let mesh = Mesh::pocket(&PocketGeometry::with_element_size(2.0)).unwrap();
+        let mut net = NetSystem::new(mesh, Arc::new(NetPlate::kevlar_default()));
+        for k in 0..8 {
+            net.fix_node_set(&format!("rod_{k}"), NodeCoordinates::PositionAndSlopeY)
+                .unwrap();
+        }
+        net.set_loads(Loads {
+            body_acceleration: [0.3, -1.0, 0.0],
+            ..Loads::default()
+        })
+        .unwrap();
+        let opts = NewtonOptions {
+            full_newton,
+            ..NewtonOptions::default()
+        };
+        DynamicSolver::new(net, 0.0, 5e-3, GeneralizedAlpha::new(0.8).unwrap(), opts).unwrap()
+    }
+
+    #[test]
+    fn modified_newton_reuses_factorisations_and_matches_full_newton() {
+        let (mut a, mut b) = (held_pocket(false), held_pocket(true));
+        for _ in 0..15 {
+            a.step().unwrap();
+            b.step().unwrap();
+        }
+        let (sa, sb) = (a.stats(), b.stats());
+        let diff = a
+            .system()
+            .q()
+            .iter()
+            .zip(b.system().q())
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        let moved = a
+            .system()
+            .q()
+            .iter()
+            .zip(a.system().mesh().reference_vector())
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        eprintln!(
+            "modified {sa:?}\nfull {sb:?}\nmax |q_mod - q_full| = {diff:e} (motion {moved:e})"
+        );
+        assert!(diff < 1e-6 * moved.max(1e-6), "{diff} vs {moved}");
+        // measured over 15 steps: modified 40 factorisations / 187 iterations, full 93 / 78
+        assert!(sa.factorizations * 2 < sb.factorizations);
+        assert!(sb.factorizations >= sb.iterations);
+    }
+
+    #[test]
+    fn prescribed_motion_closure_drives_a_rigidly_moving_pocket_without_reactions() {
+        // Rods and root follow a closure: constant-velocity translation. The free net starting with
+        // the same velocity must move rigidly: no strain, no reaction.
+        let mesh = Mesh::pocket(&PocketGeometry::with_element_size(2.0)).unwrap();
+        let mut net = NetSystem::new(mesh, Arc::new(NetPlate::kevlar_default()));
+        for k in 0..8 {
+            net.fix_node_set(&format!("rod_{k}"), NodeCoordinates::PositionAndSlopeY)
+                .unwrap();
+        }
+        net.fix_node_set("root_ring", NodeCoordinates::Position)
+            .unwrap();
+        let v0 = [0.2, -0.1, 0.05];
+        let q0 = net.q().to_vec();
+        net.constraints_mut()
+            .set_motion(Box::new(move |t, dofs, out| {
+                for (o, &d) in out.iter_mut().zip(dofs) {
+                    let c = d % 9;
+                    let vel = if c < 3 { v0[c] } else { 0.0 };
+                    o.value = q0[d] + vel * t;
+                    o.velocity = vel;
+                    o.acceleration = 0.0;
+                }
+            }));
+        let v = net.rigid_velocity(v0, [0.0; 3]);
+        let mut s = DynamicSolver::with_velocity(
+            net,
+            0.0,
+            5e-3,
+            GeneralizedAlpha::new(0.8).unwrap(),
+            NewtonOptions::default(),
+            Some(&v),
+        )
+        .unwrap();
+        for _ in 0..20 {
+            s.step().unwrap();
+        }
+        let t = s.time();
+        let sys = s.system();
+        for n in 0..sys.mesh().node_count() {
+            let p = sys.node_position(n);
+            for c in 0..3 {
+                let expected = sys.mesh().reference[n][c] + v0[c] * t;
+                assert!((p[c] - expected).abs() < 1e-9, "node {n}: {p:?}");
+            }
+        }
+        let rmax = s.reactions().iter().fold(0.0f64, |m, r| m.max(r.abs()));
+        assert!(rmax < 1e-6, "reaction {rmax}");
+        assert!(sys.strain_energy() < 1e-12);
+    }
+
     #[test]
     fn bad_parameters_and_failures_are_errors() {
         assert!(matches!(

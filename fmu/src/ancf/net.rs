@@ -6,8 +6,10 @@
 //! damping of [`crate::ancf::element`], optional mass-proportional damping `alpha M v`, the
 //! [`Loads`] and any [`ForceContributor`]. The configuration is additive (`q = q_n + d`).
 //!
-//! The element loop runs on `threads` threads (default 2 when the mesh has at least 64 elements):
-//! each thread accumulates into its own residual and matrix buffer, allocated once.
+//! The element loop can run on several threads ([`NetSystem::set_threads`]): each thread
+//! accumulates into its own residual and matrix buffer, allocated once, summed at the end. The
+//! default is 1: on the shared 2-core machine the bench measured no gain (1 m pocket assembly
+//! 28.8 ms on 1 thread, 32.6 ms on 2; residual 2.1 vs 2.2 ms), the second core being busy.
 
 use super::assembly::{MatrixValues, PatternBuilder, SparsePattern};
 use super::constraints::{Constraints, NodeCoordinates};
@@ -149,7 +151,7 @@ impl NetSystem {
     /// unconstrained.
     pub fn new(mesh: Mesh, material: Arc<dyn PlateMaterial>) -> Self {
         let q = mesh.reference_vector();
-        let threads = if mesh.elements.len() >= 64 { 2 } else { 1 };
+        let threads = 1;
         Self {
             q_base: q.clone(),
             q,
@@ -174,7 +176,7 @@ impl NetSystem {
     pub fn material(&self) -> &dyn PlateMaterial {
         self.material.as_ref()
     }
-    /// Number of element-loop threads (1 or more).
+    /// Number of element-loop threads (1 or more); takes effect when the next solver is built.
     pub fn set_threads(&mut self, threads: usize) {
         self.threads = threads.max(1);
     }
@@ -548,5 +550,69 @@ impl ImplicitSystem for NetSystem {
 
     fn store_reactions(&mut self, reactions: &[f64]) {
         self.constraints.store_reactions(reactions);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ancf::assembly::SparseFactor;
+    use crate::ancf::material::NetPlate;
+    use crate::ancf::mesh::PocketGeometry;
+
+    fn evaluate(threads: usize) -> (Vec<f64>, Vec<f64>) {
+        let mesh = Mesh::pocket(&PocketGeometry::with_element_size(2.0)).unwrap();
+        let mut net = NetSystem::new(mesh, Arc::new(NetPlate::kevlar_default()));
+        net.set_threads(threads);
+        net.set_damping(StructuralDamping {
+            stiffness_proportional: 1e-3,
+            mass_proportional: 0.1,
+        })
+        .unwrap();
+        let mut q = net.q().to_vec();
+        for (i, v) in q.iter_mut().enumerate() {
+            *v += 1e-3 * ((i as f64) * 0.37).sin();
+        }
+        net.set_configuration(&q).unwrap();
+        let n = net.dof_count();
+        let mut b = PatternBuilder::new(n);
+        net.add_pattern(&mut b).unwrap();
+        let p = b.build();
+        net.bind_pattern(&p).unwrap();
+        let mut f = SparseFactor::new(p);
+        let v: Vec<f64> = (0..n).map(|i| (i as f64 * 0.11).cos()).collect();
+        let a: Vec<f64> = (0..n).map(|i| (i as f64 * 0.23).sin()).collect();
+        let mut r = vec![0.0; n];
+        let (pat, vals) = f.parts_mut();
+        let c = IterationCoefficients {
+            mass: 1e5,
+            damping: 400.0,
+            stiffness: 1.0,
+        };
+        let mut ev = Evaluation {
+            time: 0.0,
+            load_factor: 1.0,
+            velocity: &v,
+            acceleration: &a,
+            residual: &mut r,
+            matrix: Some((MatrixValues::new(pat, vals), c)),
+        };
+        net.evaluate(&mut ev).unwrap();
+        (r, f.parts_mut().1.to_vec())
+    }
+
+    #[test]
+    fn two_thread_element_loop_equals_one_thread() {
+        let (r1, m1) = evaluate(1);
+        let (r2, m2) = evaluate(2);
+        let rs = r1.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let ms = m1.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        assert!(rs > 0.0 && ms > 0.0);
+        for (x, y) in r1.iter().zip(&r2) {
+            assert!((x - y).abs() <= 1e-12 * rs);
+        }
+        for (x, y) in m1.iter().zip(&m2) {
+            assert!((x - y).abs() <= 1e-12 * ms);
+        }
     }
 }
