@@ -5,7 +5,7 @@
 use nalgebra::{Matrix3, Vector3};
 use netpocket::ancf::constraints::NodeCoordinates;
 use netpocket::ancf::dynamics::{DynamicSolver, GeneralizedAlpha};
-use netpocket::ancf::material::IsotropicPlate;
+use netpocket::ancf::material::{IsotropicPlate, NetPlate, PlateMaterial};
 use netpocket::ancf::mesh::Mesh;
 use netpocket::ancf::net::NetSystem;
 use netpocket::ancf::newton::NewtonOptions;
@@ -134,31 +134,46 @@ fn ball_on_stiff_plate_rebounds_with_the_set_restitution() {
     }
 }
 
-#[test]
-fn target_striking_a_free_net_conserves_momentum() {
-    // A free 4 m × 4 m membrane (no supports, no loads; 2 kg/m², 2e5 N/m: an isotropic
-    // stand-in for the net, see the report on the tension-only Kevlar law) struck off-centre and
-    // obliquely by a spinning 20 kg sphere of radius 0.8 m, with friction.
+/// What a strike on a free net did.
+struct Strike {
+    max_points: usize,
+    max_force: f64,
+    p0: f64,
+    l0: f64,
+    /// Largest drift of total linear momentum (N s).
+    dp: f64,
+    /// Largest drift of total angular momentum about the origin (N m s).
+    dl: f64,
+    iterations_per_step: f64,
+    factorizations_per_step: f64,
+}
+
+/// A free 4 m × 4 m net (4 × 4 elements, no supports, no loads) of `material`, struck
+/// off-centre and obliquely at `speed` (m/s, plus 0.1 and -0.05 m/s sideways) by a 20 kg
+/// sphere of radius 0.8 m spinning at (0.3, -0.2, 0.5) rad/s (body), with friction; `steps`
+/// steps of 1 ms, rho_inf = 0.8. Momenta are measured about the inertial origin.
+fn strike_free_net(
+    material: Arc<dyn PlateMaterial>,
+    speed: f64,
+    steps: usize,
+    full_newton: bool,
+) -> Strike {
     let mesh = Mesh::rectangular_plate(4.0, 4.0, 4, 4).unwrap();
-    let net = NetSystem::new(
-        mesh,
-        Arc::new(IsotropicPlate::new(1e8, 0.3, 2e-3, 1000.0).unwrap()),
-    );
+    let net = NetSystem::new(mesh, material);
     let target = RigidBody::new(
         20.0,
         Matrix3::new(5.2, 0.1, 0.0, 0.1, 5.0, 0.2, 0.0, 0.2, 4.9),
     )
     .unwrap();
     let mut state = RigidBodyState::at_rest(Vector3::new(1.7, 2.2, 0.8 + 0.01));
-    state.velocity = Vector3::new(0.1, -0.05, -0.5);
+    state.velocity = Vector3::new(0.1, -0.05, -speed);
     state.body_rates = Vector3::new(0.3, -0.2, 0.5);
-    let parameters = ContactParameters::default();
     let sys = NetTargetSystem::new(
         net,
         target,
         TargetShape::sphere(0.8).unwrap(),
         state,
-        parameters,
+        ContactParameters::default(),
     )
     .unwrap();
     let n = sys.dof_count();
@@ -167,6 +182,7 @@ fn target_striking_a_free_net_conserves_momentum() {
     v[n - 3..].copy_from_slice(state.body_rates.as_slice());
     let opts = NewtonOptions {
         residual_tolerance: 1e-9,
+        full_newton,
         ..NewtonOptions::default()
     };
     let mut solver = DynamicSolver::with_velocity(
@@ -192,7 +208,7 @@ fn target_striking_a_free_net_conserves_momentum() {
     };
     let (p0, l0) = momenta(&solver);
     let (mut max_points, mut max_force, mut dp, mut dl) = (0, 0.0_f64, 0.0_f64, 0.0_f64);
-    for _ in 0..300 {
+    for _ in 0..steps {
         solver.step().unwrap();
         let rep = solver.system().checked_report().unwrap();
         max_points = max_points.max(rep.active_points);
@@ -201,15 +217,65 @@ fn target_striking_a_free_net_conserves_momentum() {
         dp = dp.max((p - p0).norm());
         dl = dl.max((l - l0).norm());
     }
-    eprintln!(
-        "free net: up to {max_points} points, {max_force:.1} N; |P0| {:.3}, max |ΔP| {dp:.2e}; |L0| {:.3}, max |ΔL| {dl:.2e}",
-        p0.norm(),
-        l0.norm()
+    let st = solver.stats();
+    Strike {
+        max_points,
+        max_force,
+        p0: p0.norm(),
+        l0: l0.norm(),
+        dp,
+        dl,
+        iterations_per_step: st.iterations as f64 / st.steps as f64,
+        factorizations_per_step: st.factorizations as f64 / st.steps as f64,
+    }
+}
+
+impl Strike {
+    fn print(&self, what: &str) {
+        eprintln!(
+            "{what}: up to {} points, {:.2} N; |P0| {:.3}, max |ΔP| {:.2e}; |L0| {:.3}, max |ΔL| {:.2e}; \
+             {:.1} Newton iterations and {:.1} factorisations per step",
+            self.max_points,
+            self.max_force,
+            self.p0,
+            self.dp,
+            self.l0,
+            self.dl,
+            self.iterations_per_step,
+            self.factorizations_per_step
+        );
+    }
+}
+
+#[test]
+fn target_striking_a_free_membrane_conserves_momentum() {
+    // An isotropic membrane, 2 kg/m², 2e5 N/m.
+    let s = strike_free_net(
+        Arc::new(IsotropicPlate::new(1e8, 0.3, 2e-3, 1000.0).unwrap()),
+        0.5,
+        300,
+        false,
     );
+    s.print("free membrane");
     assert!(
-        max_points >= 1 && max_force > 100.0,
+        s.max_points >= 1 && s.max_force > 100.0,
         "the impact did happen"
     );
-    assert!(dp < 1e-8 * p0.norm(), "linear momentum drift {dp:e}");
-    assert!(dl < 1e-6 * l0.norm(), "angular momentum drift {dl:e}");
+    assert!(s.dp < 1e-8 * s.p0, "linear momentum drift {:e}", s.dp);
+    assert!(s.dl < 1e-6 * s.l0, "angular momentum drift {:e}", s.dl);
+}
+
+#[test]
+fn target_striking_a_free_kevlar_net_conserves_momentum() {
+    // The real net: tension-only Kevlar 49 threads, 0.045 kg/m², 1.95e6 N/m per direction
+    // (NetPlate::kevlar_default), struck at 1 m/s. Full Newton: the tension/slack switch makes
+    // the modified-Newton reuse policy expensive here (see the report in the module docs).
+    let s = strike_free_net(Arc::new(NetPlate::kevlar_default()), 1.0, 200, true);
+    s.print("free Kevlar net");
+    assert!(
+        s.max_points >= 1 && s.max_force > 1.0,
+        "the impact did happen"
+    );
+    assert!(s.dp < 1e-8 * s.p0, "linear momentum drift {:e}", s.dp);
+    assert!(s.dl < 1e-6 * s.l0, "angular momentum drift {:e}", s.dl);
 }

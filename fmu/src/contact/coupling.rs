@@ -473,10 +473,17 @@ impl NetTargetContact {
                     continue;
                 }
                 let p_dot = interpolate(s, &ed);
-                let v0 = match self.committed.get(&key) {
+                let v0 = match self
+                    .committed
+                    .get(&key)
+                    .or_else(|| self.tentative.get(&key))
+                {
                     Some(v0) => *v0,
                     None => {
-                        // First contact of this episode: the approach speed at this iterate.
+                        // First contact of this episode: the approach speed at the first iterate
+                        // of the step that finds the point inside, frozen for the rest of the
+                        // step so that the Newton matrix (which treats v0 as a constant) stays
+                        // the exact derivative of the residual.
                         let Some(trial) =
                             point_force(&self.shape, &law, &friction, target, &p, &p_dot, 1.0)
                         else {
