@@ -28,11 +28,12 @@ fn main() -> Result<(), AncfError> {
         stiffness_proportional: 1e-4,
         mass_proportional: 0.0,
     })?;
-    // rods: position and the slope along the rod follow; root ring: position
+    // rods: position and the slope along the rod follow; root ring: position and the slope
+    // along the ring (the attached edge); the other slope stays free
     for k in 0..8 {
         net.fix_node_set(&format!("rod_{k}"), NodeCoordinates::PositionAndSlopeY)?;
     }
-    net.fix_node_set("root_ring", NodeCoordinates::Position)?;
+    net.fix_node_set("root_ring", NodeCoordinates::PositionAndSlopeX)?;
     net.set_loads(Loads {
         body_acceleration: [0.0, -0.5, 0.0],
         ..Loads::default()

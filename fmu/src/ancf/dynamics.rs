@@ -373,6 +373,16 @@ impl<S: ImplicitSystem> DynamicSolver<S> {
             let dmax = self.apply_increment(1.0, da, coef);
             it += 1;
             if inc <= opts.increment_tolerance + opts.relative_increment_tolerance * dmax {
+                if opts.exact_reactions {
+                    res = self.core.evaluate(
+                        &mut self.system,
+                        t1,
+                        1.0,
+                        &self.velocity,
+                        &self.acceleration,
+                        None,
+                    )?;
+                }
                 return Ok(self.finish(t1, it, res));
             }
             prev = Some(res);
