@@ -3,7 +3,9 @@
 //! the DOF count of each. Run: `cargo bench -p netpocket --bench net`.
 
 use netpocket::ancf::assembly::{MatrixValues, PatternBuilder, SparseFactor};
-use netpocket::ancf::element::{internal_force, TangentRequest};
+use netpocket::ancf::element::{
+    internal_force, internal_force_with, BendingTangent, TangentRequest,
+};
 use netpocket::ancf::material::NetPlate;
 use netpocket::ancf::mesh::{Mesh, PocketGeometry};
 use netpocket::ancf::net::NetSystem;

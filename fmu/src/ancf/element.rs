@@ -158,9 +158,21 @@ pub struct TangentRequest {
     pub damping: f64,
 }
 
+/// Which bending tangent [`internal_force_with`] assembles.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum BendingTangent {
+    /// `B_bᵀ D B_b + Σ M_i ∂²kappa_i/∂e²`: the exact Jacobian.
+    #[default]
+    Exact,
+    /// `B_bᵀ D B_b` only (second curvature derivatives dropped). For a net, whose bending
+    /// stiffness is 1e-7 of its membrane stiffness, the dropped part is below the Newton
+    /// tolerance's reach, and the element tangent is cheaper.
+    GaussNewton,
+}
+
 /// Internal force (elastic plus stiffness-proportional damping, `beta` in s) of one element,
 /// added into `force`; if `tangent` is given, `stiffness K + damping C` is added into it.
-/// Returns the strain energy (J). `e_dot` may be `None` (no damping force).
+/// Returns the strain energy (J). `e_dot` may be `None` (no damping force). Exact tangent.
 pub fn internal_force(
     table: &ElementTable,
     reference: &ElementReference,
@@ -169,7 +181,32 @@ pub fn internal_force(
     e_dot: Option<&ElementCoords>,
     beta: f64,
     force: &mut ElementVector,
+    tangent: Option<(&mut ElementMatrix, TangentRequest)>,
+) -> f64 {
+    internal_force_with(
+        table,
+        reference,
+        material,
+        e,
+        e_dot,
+        beta,
+        force,
+        tangent,
+        BendingTangent::Exact,
+    )
+}
+
+/// As [`internal_force`] with a choice of bending tangent.
+pub fn internal_force_with(
+    table: &ElementTable,
+    reference: &ElementReference,
+    material: &dyn PlateMaterial,
+    e: &ElementCoords,
+    e_dot: Option<&ElementCoords>,
+    beta: f64,
+    force: &mut ElementVector,
     mut tangent: Option<(&mut ElementMatrix, TangentRequest)>,
+    bending: BendingTangent,
 ) -> f64 {
     let mut energy = 0.0;
     for g in 0..N_GAUSS {
@@ -271,6 +308,7 @@ pub fn internal_force(
             st[a] = f[0] * s.sxx[a] + f[1] * s.syy[a] + f[2] * s.sxy[a];
         }
         let il = 1.0 / k.nlen;
+        let exact = bending == BendingTangent::Exact;
         for a in 0..N_SHAPE {
             for b in a..N_SHAPE {
                 let mut blk = Matrix3::zeros();
@@ -283,10 +321,14 @@ pub fn internal_force(
                 let syb = s.sy[b];
                 let geo_m =
                     nres[0] * sxa * sxb + nres[1] * sya * syb + nres[2] * (sxa * syb + sya * sxb);
-                let mut hb = (gmat[b] * st[a] + gmat[a].transpose() * st[b]) * il
-                    - (an[a] * au[b].transpose() + au[a] * an[b].transpose()) * il
-                    - gmat[a].transpose() * gmat[b] * (phi * il * il)
-                    + skew_ut_t * (sxa * syb - sya * sxb);
+                let mut hb = if exact {
+                    (gmat[b] * st[a] + gmat[a].transpose() * st[b]) * il
+                        - (an[a] * au[b].transpose() + au[a] * an[b].transpose()) * il
+                        - gmat[a].transpose() * gmat[b] * (phi * il * il)
+                        + skew_ut_t * (sxa * syb - sya * sxb)
+                } else {
+                    Matrix3::zeros()
+                };
                 for d in 0..3 {
                     hb[(d, d)] += geo_m;
                 }
@@ -451,6 +493,44 @@ mod tests {
         check_gradient_and_tangent(&net, 1.003, 2e-4);
         // slack: 0.5 % compression with folds
         check_gradient_and_tangent(&net, 0.995, 0.03);
+    }
+
+    #[test]
+    fn gauss_newton_bending_tangent_is_within_1e6_for_the_net() {
+        let net = NetPlate::kevlar_default();
+        let (a, b) = (1.0, 1.0);
+        let t = ElementTable::new(a, b);
+        let e0 = flat_coords(a, b);
+        let r = ElementReference::new(&t, &e0).unwrap();
+        let req = TangentRequest {
+            stiffness: 1.0,
+            damping: 0.0,
+        };
+        for (amp, stretch) in [(2e-4, 1.003), (0.03, 0.995)] {
+            let e = perturbed(&e0, amp, stretch);
+            let mut f = [0.0; N_DOF];
+            let mut k1 = [[0.0; N_DOF]; N_DOF];
+            let mut k2 = [[0.0; N_DOF]; N_DOF];
+            internal_force(&t, &r, &net, &e, None, 0.0, &mut f, Some((&mut k1, req)));
+            internal_force_with(
+                &t,
+                &r,
+                &net,
+                &e,
+                None,
+                0.0,
+                &mut f,
+                Some((&mut k2, req)),
+                BendingTangent::GaussNewton,
+            );
+            let scale = k1.iter().flatten().fold(0.0f64, |x, y| x.max(y.abs()));
+            let diff = k1
+                .iter()
+                .flatten()
+                .zip(k2.iter().flatten())
+                .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+            assert!(diff > 0.0 && diff < 1e-6 * scale, "{diff} vs {scale}");
+        }
     }
 
     #[test]

@@ -13,7 +13,9 @@
 
 use super::assembly::{MatrixValues, PatternBuilder, SparsePattern};
 use super::constraints::{Constraints, NodeCoordinates};
-use super::element::{internal_force, ElementCoords, ElementMatrix, TangentRequest};
+use super::element::{
+    internal_force_with, BendingTangent, ElementCoords, ElementMatrix, TangentRequest,
+};
 use super::error::{non_negative, AncfError};
 use super::loads::Loads;
 use super::material::PlateMaterial;
@@ -132,6 +134,7 @@ pub struct NetSystem {
     threads: usize,
     buffers: Vec<ThreadBuffers>,
     last_strain_energy: f64,
+    bending_tangent: BendingTangent,
 }
 
 impl std::fmt::Debug for NetSystem {
@@ -165,6 +168,7 @@ impl NetSystem {
             threads,
             buffers: Vec::new(),
             last_strain_energy: 0.0,
+            bending_tangent: BendingTangent::Exact,
         }
     }
 
@@ -175,6 +179,11 @@ impl NetSystem {
     /// The material.
     pub fn material(&self) -> &dyn PlateMaterial {
         self.material.as_ref()
+    }
+    /// The bending tangent of the element matrices (default exact; Gauss-Newton is cheaper and,
+    /// for the net, changes the tangent by less than 1e-6 of its size).
+    pub fn set_bending_tangent(&mut self, bending: BendingTangent) {
+        self.bending_tangent = bending;
     }
     /// Number of element-loop threads (1 or more); takes effect when the next solver is built.
     pub fn set_threads(&mut self, threads: usize) {
@@ -287,6 +296,7 @@ fn element_loop(
     mesh: &Mesh,
     material: &dyn PlateMaterial,
     damping: StructuralDamping,
+    bending: BendingTangent,
     slots: &[u32],
     range: std::ops::Range<usize>,
     q: &[f64],
@@ -316,7 +326,7 @@ fn element_loop(
                 row.iter_mut().for_each(|x| *x = 0.0);
             }
         }
-        energy += internal_force(
+        energy += internal_force_with(
             t,
             &mesh.element_references[el],
             material,
@@ -325,6 +335,7 @@ fn element_loop(
             beta,
             &mut f,
             tangent.map(|r| (&mut *kmat, r)),
+            bending,
         );
         // inertia and mass-proportional damping: rho m ⊗ I3 (a + alpha v)
         for k in 0..N_SHAPE {
@@ -455,6 +466,7 @@ impl ImplicitSystem for NetSystem {
             self.damping,
             &self.element_slots[..],
         );
+        let bending = self.bending_tangent;
         let (q, v, acc) = (&self.q[..], ev.velocity, ev.acceleration);
         let want_matrix = ev.matrix.is_some();
         let mut energy = 0.0;
@@ -475,6 +487,7 @@ impl ImplicitSystem for NetSystem {
                             mesh,
                             material,
                             damping,
+                            bending,
                             slots,
                             range,
                             q,
@@ -490,6 +503,7 @@ impl ImplicitSystem for NetSystem {
                     mesh,
                     material,
                     damping,
+                    bending,
                     slots,
                     0..chunk.min(n_el),
                     q,
