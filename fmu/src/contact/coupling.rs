@@ -31,6 +31,7 @@ use super::points::{interpolate, ContactSampling, SampleTable};
 use super::shape::TargetShape;
 use super::ContactError;
 use crate::ancf::assembly::{MatrixValues, PatternBuilder, SparsePattern};
+use crate::ancf::dynamics::DynamicSolver;
 use crate::ancf::error::AncfError;
 use crate::ancf::mesh::{Mesh, NODE_DOFS};
 use crate::ancf::net::NetSystem;
@@ -256,11 +257,26 @@ fn to_ancf(e: ContactError) -> AncfError {
         ContactError::InvalidParameter { name, reason } => {
             AncfError::InvalidParameter { name, reason }
         }
+        ContactError::NewtonDivergence { .. } => AncfError::NonFinite {
+            what: "contact force",
+        },
         other => AncfError::InvalidParameter {
             name: "contact",
             reason: other.to_string(),
         },
     }
+}
+
+/// Advances the coupled net-target solver by one step and returns the contact report of the
+/// converged step. Errors: the solver's failures mapped by `From<AncfError>`
+/// ([`ContactError::NewtonDivergence`] with the iterations, residual and reason; the state is
+/// left at the step start), or [`ContactError::Tunnelling`] when a point went deeper than the
+/// penetration limit.
+pub fn step_coupled(
+    solver: &mut DynamicSolver<NetTargetSystem>,
+) -> Result<&ContactReport, ContactError> {
+    solver.step()?;
+    solver.system().checked_report()
 }
 
 impl NetTargetContact {
@@ -1054,5 +1070,64 @@ mod tests {
         let err = h.sys.checked_report().unwrap_err();
         assert!(matches!(err, ContactError::Tunnelling { penetration, .. } if penetration > 0.05));
         assert!(err.to_string().contains("contact.max_penetration"));
+    }
+
+    #[test]
+    fn newton_failure_is_a_newton_divergence_with_the_reason() {
+        use crate::ancf::dynamics::GeneralizedAlpha;
+        use crate::ancf::newton::NewtonOptions;
+        // The sphere pressed 4.5 cm into the plate, one Newton iteration allowed and tolerances
+        // nobody meets: the step fails, the error says so, and the state stays at the step start.
+        let sys = system(Friction::default(), Vector3::new(1.01, 0.98, 0.5 - 0.045));
+        let opts = NewtonOptions {
+            max_iterations: 1,
+            residual_tolerance: 0.0,
+            increment_tolerance: 0.0,
+            relative_increment_tolerance: 0.0,
+            ..NewtonOptions::default()
+        };
+        let mut solver =
+            DynamicSolver::new(sys, 0.0, 1e-3, GeneralizedAlpha::new(0.8).unwrap(), opts).unwrap();
+        let x0 = solver.system().target_state().position;
+        match step_coupled(&mut solver) {
+            Err(ContactError::NewtonDivergence {
+                iterations,
+                residual,
+                ref reason,
+            }) => {
+                assert_eq!(iterations, 1);
+                assert!(residual.is_finite() && residual > 0.0);
+                assert!(reason.contains("max_iterations"), "{reason}");
+                assert!(reason.contains("last increment"), "{reason}");
+            }
+            other => panic!("expected NewtonDivergence, got {other:?}"),
+        }
+        assert_eq!(solver.time(), 0.0);
+        assert_eq!(solver.system().target_state().position, x0);
+        // With the default options the same step converges and reports the contact.
+        *solver.options_mut() = NewtonOptions::default();
+        let rep = step_coupled(&mut solver).unwrap();
+        assert!(rep.active_points >= 3);
+
+        // The other solver failures map to the same variant, with their reason.
+        let e = ContactError::from(AncfError::NonFinite { what: "residual" });
+        assert!(
+            matches!(&e, ContactError::NewtonDivergence { iterations: 0, reason, .. }
+                if reason.contains("non-finite value in residual"))
+        );
+        let e = ContactError::from(AncfError::Factorization {
+            reason: "singular".into(),
+        });
+        assert!(
+            matches!(&e, ContactError::NewtonDivergence { reason, .. } if reason.contains("singular"))
+        );
+        let e = ContactError::from(AncfError::invalid("step_size", "must be > 0"));
+        assert_eq!(
+            e,
+            ContactError::InvalidParameter {
+                name: "step_size",
+                reason: "must be > 0".into()
+            }
+        );
     }
 }

@@ -19,6 +19,7 @@ pub mod law;
 pub mod points;
 pub mod shape;
 
+use crate::ancf::error::AncfError;
 use std::fmt;
 
 /// Why a contact computation refused to go on.
@@ -43,11 +44,12 @@ pub enum ContactError {
         /// The limit (m).
         limit: f64,
     },
-    /// Newton's method on the coupled system did not converge.
+    /// Newton's method on the coupled system did not converge (or met a non-finite value or a
+    /// singular matrix on the way).
     NewtonDivergence {
-        /// Iterations done.
+        /// Iterations done (0 when the failure came before the first one).
         iterations: usize,
-        /// Residual norm at the last iteration.
+        /// Residual infinity norm at the last iteration (N); NaN when no residual was formed.
         residual: f64,
         /// What went wrong (non-finite residual, no convergence, ...).
         reason: String,
@@ -79,3 +81,34 @@ impl fmt::Display for ContactError {
 }
 
 impl std::error::Error for ContactError {}
+
+/// The solver's failures seen from the contact API: a Newton failure, a non-finite value or a
+/// failed factorisation is [`ContactError::NewtonDivergence`] with the solver's reason; an
+/// invalid parameter stays one, under the same name.
+impl From<AncfError> for ContactError {
+    fn from(e: AncfError) -> Self {
+        match e {
+            AncfError::InvalidParameter { name, reason } => Self::InvalidParameter { name, reason },
+            AncfError::NewtonFailed {
+                iterations,
+                residual,
+                increment,
+                reason,
+            } => Self::NewtonDivergence {
+                iterations,
+                residual,
+                reason: format!("{reason} (last increment {increment:e})"),
+            },
+            AncfError::NonFinite { what } => Self::NewtonDivergence {
+                iterations: 0,
+                residual: f64::NAN,
+                reason: format!("non-finite value in {what}"),
+            },
+            AncfError::Factorization { reason } => Self::NewtonDivergence {
+                iterations: 0,
+                residual: f64::NAN,
+                reason: format!("sparse factorisation failed: {reason}"),
+            },
+        }
+    }
+}
