@@ -69,10 +69,25 @@ fn main() {
             Some((&mut k, req)),
         ));
     });
+    let tg = time(200, || {
+        f = [0.0; 36];
+        black_box(internal_force_with(
+            t,
+            r,
+            &net_m,
+            black_box(&e),
+            None,
+            0.0,
+            &mut f,
+            Some((&mut k, req)),
+            BendingTangent::GaussNewton,
+        ));
+    });
     println!(
-        "element internal force: {:.2} us; force + tangent: {:.2} us",
+        "element internal force: {:.2} us; force + exact tangent: {:.2} us; force + Gauss-Newton bending tangent: {:.2} us",
         tf * 1e6,
-        tk * 1e6
+        tk * 1e6,
+        tg * 1e6
     );
 
     for size in [2.0, 1.0, 0.5] {
