@@ -10,7 +10,7 @@ use netpocket::ancf::mesh::Mesh;
 use netpocket::ancf::net::NetSystem;
 use netpocket::ancf::newton::NewtonOptions;
 use netpocket::ancf::system::ImplicitSystem;
-use netpocket::contact::coupling::{ContactParameters, NetTargetSystem};
+use netpocket::contact::coupling::{step_coupled, ContactParameters, NetTargetSystem};
 use netpocket::contact::friction::Friction;
 use netpocket::contact::law::{hertz_impact, DampingLaw, NormalLaw};
 use netpocket::contact::shape::TargetShape;
@@ -278,4 +278,139 @@ fn target_striking_a_free_kevlar_net_conserves_momentum() {
     );
     assert!(s.dp < 1e-8 * s.p0, "linear momentum drift {:e}", s.dp);
     assert!(s.dl < 1e-6 * s.l0, "angular momentum drift {:e}", s.dl);
+}
+
+#[test]
+fn box_sliding_on_a_fixed_plate_decelerates_at_mu_g() {
+    // A 10 kg box, 0.5 m × 0.5 m × 0.2 m, under g = 9.81 m/s² along -z, rests on a flat plate
+    // whose nodes are all fixed (2 m × 1 m, 4 × 2 elements, 4 × 4 contact points per element:
+    // 16 points under the box), starting at its static penetration and sliding along x at
+    // 1 m/s. Coulomb: while |v_t| >> v_s the friction is μ times the normal force, the normal
+    // forces carry the weight, so the box decelerates at μ g until it stops after v²/(2 μ g).
+    let (mu, g, mass, speed) = (0.25, 9.81, 10.0, 1.0);
+    let mesh = Mesh::rectangular_plate(2.0, 1.0, 4, 2).unwrap();
+    let nodes = mesh.node_count();
+    let mut net = NetSystem::new(
+        mesh,
+        Arc::new(IsotropicPlate::new(200e9, 0.3, 0.02, 7800.0).unwrap()),
+    );
+    for node in 0..nodes {
+        net.fix_node(node, NodeCoordinates::All).unwrap();
+    }
+    let half = Vector3::new(0.25, 0.25, 0.1);
+    let target = RigidBody::with_principal_inertia(
+        mass,
+        [
+            mass * (half.y * half.y + half.z * half.z) / 3.0,
+            mass * (half.x * half.x + half.z * half.z) / 3.0,
+            mass * (half.x * half.x + half.y * half.y) / 3.0,
+        ],
+    )
+    .unwrap();
+    let parameters = ContactParameters {
+        friction: Friction {
+            coefficient: mu,
+            ..Friction::default()
+        },
+        ..ContactParameters::default()
+    };
+    // Static penetration: 16 points share the weight, m g / 16 = K δ^1.5.
+    let delta0 = (mass * g / 16.0 / parameters.law.stiffness).powf(2.0 / 3.0);
+    let mut state = RigidBodyState::at_rest(Vector3::new(0.5, 0.5, half.z - delta0));
+    state.velocity = Vector3::new(speed, 0.0, 0.0);
+    let mut sys = NetTargetSystem::new(
+        net,
+        target,
+        TargetShape::cuboid(half).unwrap(),
+        state,
+        parameters,
+    )
+    .unwrap();
+    sys.set_target_load(Vector3::new(0.0, 0.0, -mass * g), Vector3::zeros());
+    let n = sys.dof_count();
+    let mut v = vec![0.0; n];
+    v[n - 6] = speed;
+    let h = 1e-3;
+    let mut solver = DynamicSolver::with_velocity(
+        sys,
+        0.0,
+        h,
+        GeneralizedAlpha::new(0.8).unwrap(),
+        NewtonOptions::default(),
+        Some(&v),
+    )
+    .unwrap();
+    let slip = parameters.friction.slip_speed;
+    // (t, v_x) in the sliding phase, after a 50 ms settling of the normal contact.
+    let (mut samples, mut normal_error, mut points) = (Vec::new(), 0.0_f64, (usize::MAX, 0));
+    let mut normal_mean = 0.0;
+    let x0 = solver.system().target_state().position.x;
+    let mut stop = None;
+    for k in 1..=600 {
+        let rep = step_coupled(&mut solver).unwrap();
+        let normal: f64 = rep
+            .points
+            .iter()
+            .map(|p| -p.force_on_target.dot(&p.normal))
+            .sum();
+        points = (
+            points.0.min(rep.active_points),
+            points.1.max(rep.active_points),
+        );
+        let t = k as f64 * h;
+        let vx = solver.velocity()[n - 6];
+        if vx > 100.0 * slip && t > 0.05 {
+            samples.push((t, vx));
+            normal_error = normal_error.max((normal / (mass * g) - 1.0).abs());
+            normal_mean += normal / (mass * g);
+        }
+        if vx.abs() < 0.1 * slip && stop.is_none() {
+            stop = Some((t, solver.system().target_state().position.x - x0));
+        }
+    }
+    // Least-squares slope of v_x(t) over the sliding phase.
+    let m = samples.len() as f64;
+    let (st, sv) = samples
+        .iter()
+        .fold((0.0, 0.0), |(a, b), (t, v)| (a + t, b + v));
+    let (tm, vm) = (st / m, sv / m);
+    let (num, den) = samples.iter().fold((0.0, 0.0), |(a, b), (t, v)| {
+        (a + (t - tm) * (v - vm), b + (t - tm) * (t - tm))
+    });
+    let deceleration = -num / den;
+    let worst_fit = samples
+        .iter()
+        .map(|(t, v)| (v - (vm - deceleration * (t - tm))).abs())
+        .fold(0.0, f64::max);
+    let (t_stop, distance) = stop.expect("the box must stop");
+    normal_mean /= m;
+    eprintln!(
+        "sliding box: deceleration {deceleration:.5} m/s² (μ g = {:.5}), worst deviation from a \
+         straight v(t) {worst_fit:.2e} m/s; normal force / m g: mean {normal_mean:.6}, worst \
+         {normal_error:.2e} off (a point entering as another leaves); {}..{} points; at rest \
+         ({t_stop:.3} s) after {distance:.5} m (v²/2μg = {:.5})",
+        mu * g,
+        points.0,
+        points.1,
+        speed * speed / (2.0 * mu * g)
+    );
+    assert!(samples.len() > 300, "{} sliding samples", samples.len());
+    assert!(
+        (deceleration / (mu * g) - 1.0).abs() < 0.01,
+        "deceleration {deceleration} vs μ g {}",
+        mu * g
+    );
+    assert!(
+        (normal_mean - 1.0).abs() < 1e-3,
+        "mean normal force / m g {normal_mean}"
+    );
+    assert!(
+        normal_error < 0.05,
+        "normal force off m g by {normal_error}"
+    );
+    assert!(
+        worst_fit < 1e-3,
+        "v(t) is not a straight line: {worst_fit} m/s off"
+    );
+    assert!((distance / (speed * speed / (2.0 * mu * g)) - 1.0).abs() < 0.01);
 }
