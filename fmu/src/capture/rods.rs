@@ -1,7 +1,8 @@
 //! The eight closing rods, hinged at the vertices of the root ring (system.md, "Geometry").
 //!
 //! Spacecraft body frame B: the pocket axis is -y. Rod `i` is hinged at the octagon vertex
-//! `h_i = (R cos phi_i, -y_root, R sin phi_i)`, `phi_i = 2 pi i / n`, with `R` the circumradius
+//! `h_i = (R cos phi_i, -y_root, R sin phi_i)`, `phi_i = (2 i + 1) pi / n` (the pocket mesh's rod
+//! `i`, `crate::ancf::mesh::PocketGeometry::rod_angle`), with `R` the circumradius
 //! of the ring (side `a`: `R = a / (2 sin(pi/n))`, 7.552 m for a = 5.78 m). Open, the rod points
 //! along -y; it turns by `theta(t)` about the hinge axis `t_i = y x e_r,i`, tangent to the ring,
 //! so that it folds inwards:
@@ -130,9 +131,10 @@ impl RodGeometry {
         }
     }
 
-    /// Azimuth phi_i = 2 pi i / n of hinge `i` about the y axis, measured from +x towards +z (rad).
+    /// Azimuth phi_i = (2 i + 1) pi / n of hinge `i` about the y axis, measured from +x towards +z
+    /// (rad): the same vertices as the pocket mesh's rods.
     pub fn hinge_azimuth(&self, i: usize) -> f64 {
-        2.0 * std::f64::consts::PI * i as f64 / self.n_rods as f64
+        std::f64::consts::PI * (2 * i + 1) as f64 / self.n_rods as f64
     }
 
     /// Outward radial unit vector e_r,i = (cos phi_i, 0, sin phi_i) at hinge `i`.

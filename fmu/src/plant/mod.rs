@@ -1,0 +1,1057 @@
+//! The NetPocket plant: the spacecraft with its eight rods, the net hung from the root ring and
+//! the rods, the optional winch line, the target and the net-target contact, advanced by one
+//! coupled implicit step (issue 6).
+//!
+//! # The coupled step (θ-method in momentum form)
+//! Unknowns are the end-of-step velocities `u = [v_f, v_sc, w_sc, v_t, w_t]` of the free net
+//! slots, the spacecraft and the target. Positions follow `x1 = x0 + h ((1 - θ) v0 + θ v1)`
+//! (attitudes by `q1 = q0 ⊗ exp(h w_θ)`); the net's slave slots (attachment) are set exactly
+//! from the spacecraft pose and the rod angle at `t1`. Every force is evaluated at the θ-point
+//! `x_θ = (1 - θ) x0 + θ x1`, `v_θ` likewise:
+//!
+//! - net, every slot: `r_net = M (v1 - v0) + h Q(x_θ, v_θ) - h F_contact(θ) - h F_winch(θ)`;
+//!   free slots: `r_net = 0`; slave slots: `r_net / h` is the force the spacecraft exerts on the
+//!   net through the ring and the rods;
+//! - spacecraft: `m (v1 - v0) - h F_in + sum_s r_net,s = 0`,
+//!   `J (w1 - w0) + h w_θ x J w_θ - h τ_in + sum_s p_s x (R1ᵀ r_net,s) = 0` (`Gᵀ r_net`, G the
+//!   slave map);
+//! - target: `m_t (v1 - v0) - h F_t(θ) = 0`, `J_t (w1 - w0) + h w_θ x J_t w_θ - h τ_t(θ) = 0`.
+//!
+//! Summing the linear rows, internal forces (element forces are translation invariant, contact
+//! and winch forces act in equal and opposite pairs) cancel, so the total linear momentum changes
+//! by exactly `h F_in` per step, up to the Newton tolerance. `θ = 1 / (1 + rho_inf)`: 1/2 is the
+//! implicit midpoint rule; above it the scheme damps high frequencies (spectral radius at infinite
+//! frequency `(1 - θ)/θ = rho_inf`), which the net's 6.5 km/s membrane waves need.
+//!
+//! Newton on the whole system: the matrix is `Gᵀ (M + hθ C + h²θ² K) G` plus the rigid-body
+//! blocks and the contact coupling (faer sparse LU), reused while the residual falls fast enough
+//! (modified Newton), refactorised when it does not. Terms of the rotation's geometric stiffness
+//! are left out of the matrix (not of the residual): they only slow convergence slightly.
+
+pub mod attachment;
+pub mod body;
+pub mod linear_solver;
+pub mod net_contact;
+
+use nalgebra::{Matrix3, SMatrix, Vector3};
+
+use crate::ancf::element::{
+    internal_force, strain_energy, ElementMatrix, ElementVector, TangentRequest,
+};
+use crate::ancf::material::{NetPlate, PlateMaterial};
+use crate::ancf::mesh::{Mesh, PocketGeometry};
+use crate::capture::params::{ParamError, PlantParams, TargetShape};
+use crate::capture::sequence::Phase;
+use crate::capture::state_bytes::{StateReader, StateWriter};
+use crate::capture::torque_estimate::{contact_torque_body, TorqueEstimator};
+use crate::capture::vtk::{BodyFrame, NetFrame, VtkWriter};
+use crate::capture::winch::ClosingLine;
+
+use attachment::{Attachment, SlotKind, SlotRole};
+use body::{skew, BodyState, MassProperties};
+use linear_solver::{Factorised, SymbolicCache};
+use net_contact::{ContactModel, ContactSummary};
+
+/// Why the plant refused or stopped.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PlantError {
+    /// A parameter was refused at construction.
+    Param(ParamError),
+    /// A step could not be completed even with the smallest retried step; the state is the one
+    /// before the step (FMI: fmi2Discard).
+    Discard(String),
+}
+
+impl std::fmt::Display for PlantError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Param(e) => write!(f, "{e}"),
+            Self::Discard(r) => write!(f, "step discarded: {r}"),
+        }
+    }
+}
+
+impl std::error::Error for PlantError {}
+
+impl From<ParamError> for PlantError {
+    fn from(e: ParamError) -> Self {
+        Self::Param(e)
+    }
+}
+
+/// Everything that evolves: the FMU state (apart from the estimator and the VTK progress).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlantState {
+    /// Time t (s).
+    pub t: f64,
+    /// Net coordinates (9 per node: r m, r_x -, r_y -), inertial.
+    pub x: Vec<f64>,
+    /// Net velocities (9 per node).
+    pub v: Vec<f64>,
+    /// Spacecraft.
+    pub sc: BodyState,
+    /// Target.
+    pub target: BodyState,
+    /// Input force on the spacecraft (N, inertial), held over a communication step.
+    pub force: Vector3<f64>,
+    /// Input torque on the spacecraft (N m, body), held.
+    pub torque: Vector3<f64>,
+    /// Contact memory: approach speed at first touch per sample point (m/s), 0 if not touching.
+    pub contact_v0: Vec<f64>,
+}
+
+/// Quantities of the last completed step.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StepOutputs {
+    /// Force of the net (and rods) on the spacecraft (N, inertial), mean over the step.
+    pub net_force_on_sc: Vector3<f64>,
+    /// Torque of the net on the spacecraft about its centre of mass (N m, body), mean over the step.
+    pub net_torque_on_sc: Vector3<f64>,
+    /// Contact.
+    pub contact: ContactSummary,
+    /// True contact torque on the spacecraft-side estimate (N m, body): sum (r_c - r_sc) x F_c.
+    pub contact_torque_true: Vector3<f64>,
+    /// Winch tension (N).
+    pub winch_tension: f64,
+}
+
+/// Solver statistics.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SolverStats {
+    /// Internal steps taken.
+    pub steps: u64,
+    /// Newton iterations in total.
+    pub newton_iterations: u64,
+    /// LU factorisations in total.
+    pub factorisations: u64,
+    /// Failed step attempts that were retried smaller.
+    pub retries: u64,
+    /// Newton iterations of the last step.
+    pub last_iterations: u64,
+    /// Residual norm at the end of the last step (N s).
+    pub last_residual: f64,
+}
+
+/// Energies (J).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Energies {
+    /// Spacecraft kinetic energy.
+    pub spacecraft_kinetic: f64,
+    /// Target kinetic energy.
+    pub target_kinetic: f64,
+    /// Net kinetic energy ½ vᵀ M v.
+    pub net_kinetic: f64,
+    /// Net strain energy.
+    pub net_strain: f64,
+}
+
+impl Energies {
+    /// Sum of all terms (J).
+    pub fn total(&self) -> f64 {
+        self.spacecraft_kinetic + self.target_kinetic + self.net_kinetic + self.net_strain
+    }
+}
+
+/// The capture plant.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    /// Parameters (validated).
+    pub params: PlantParams,
+    mesh: Mesh,
+    material: NetPlate,
+    attach: Attachment,
+    theta: f64,
+    sc_mass: MassProperties,
+    target_mass: MassProperties,
+    contact: ContactModel,
+    winch: Option<(Vec<usize>, ClosingLine)>,
+    state: PlantState,
+    estimator: TorqueEstimator,
+    vtk: Option<VtkWriter>,
+    outputs: StepOutputs,
+    stats: SolverStats,
+    symbolic: SymbolicCache,
+}
+
+/// What one residual evaluation produces.
+struct Evaluation {
+    residual: Vec<f64>,
+    end: PlantState,
+    outputs: StepOutputs,
+}
+
+/// Column map of one net slot into the unknowns: `col`, width 3 (free) or 6 (slave of the
+/// spacecraft's [v, w]), and the 3 x 6 map G.
+#[derive(Clone, Copy)]
+struct SlotMap {
+    col: usize,
+    free: bool,
+    g: SMatrix<f64, 3, 6>,
+}
+
+fn param_err(variable: &str, reason: impl std::fmt::Display) -> PlantError {
+    PlantError::Param(ParamError::new(variable, reason.to_string()))
+}
+
+impl Plant {
+    /// Builds the plant at t = 0 from validated parameters: the net in its reference (open
+    /// pocket) configuration at rest, the spacecraft at rest at the origin, the target at
+    /// `target.r0` with `target.v0` and `target.w0`.
+    pub fn new(params: PlantParams) -> Result<Self, PlantError> {
+        params.validate()?;
+        let p = &params;
+        let n = &p.net;
+        let geometry = PocketGeometry {
+            side: p.rods.ring_side,
+            depth: p.rods.rod_length,
+            root_offset: p.rods.y_root,
+            element_size: (p.rods.ring_side / n.n_around as f64)
+                .max(p.rods.rod_length / n.n_along as f64),
+        };
+        let mesh = Mesh::pocket(&geometry).map_err(|e| param_err("net.n_around", e))?;
+        let (nu, nv) = geometry.divisions();
+        if (nu, nv) != (n.n_around, n.n_along) {
+            return Err(param_err(
+                "net.n_along",
+                format!(
+                    "{} x {} cells per module are not square-ish enough for the pocket mesh (it builds {nu} x {nv}); use the counts of NetParams::with_element_size",
+                    n.n_around, n.n_along
+                ),
+            ));
+        }
+        let material = NetPlate::with_regularisation(
+            n.thread_diameter,
+            n.mesh_spacing,
+            n.youngs_modulus,
+            n.density,
+            n.compression_fraction,
+            n.slack_band.max(1e-12),
+            n.shear_fraction,
+            n.shear_fraction,
+        )
+        .map_err(|e| param_err("net.thread_diameter", e))?;
+        let attach = Attachment::new(&mesh, &p.rods).map_err(|e| param_err("ring.side", e))?;
+        let x = mesh.reference_vector();
+        let v = vec![0.0; x.len()];
+        let diag = |j: [f64; 3]| Matrix3::from_diagonal(&Vector3::new(j[0], j[1], j[2]));
+        let sc_mass = MassProperties {
+            mass: p.spacecraft.mass,
+            inertia: diag(p.spacecraft.inertia),
+        };
+        let target_mass = MassProperties {
+            mass: p.target.mass,
+            inertia: diag(p.target.inertia),
+        };
+        let t = &p.target;
+        let mut target = BodyState::at(Vector3::from(t.r0));
+        target.v = Vector3::from(t.v0);
+        target.w = Vector3::from(t.w0);
+        let contact = ContactModel::new(&p.contact, &t.shape, &mesh)
+            .map_err(|e| param_err("contact.stiffness", e))?;
+        let winch = if p.winch.enabled {
+            let mouth = mesh
+                .node_set("mouth")
+                .map_err(|e| param_err("winch.enabled", e))?
+                .to_vec();
+            let r0: Vec<Vector3<f64>> = mouth
+                .iter()
+                .map(|&k| Vector3::new(x[9 * k], x[9 * k + 1], x[9 * k + 2]))
+                .collect();
+            Some((mouth, ClosingLine::new(p.winch.clone(), &r0)))
+        } else {
+            None
+        };
+        let vtk = if p.vtk.dir.is_empty() {
+            None
+        } else {
+            Some(VtkWriter::new(&p.vtk.dir, p.vtk.interval).map_err(|e| param_err("vtk_dir", e))?)
+        };
+        let n_points = contact.point_count();
+        let state = PlantState {
+            t: 0.0,
+            x,
+            v,
+            sc: BodyState::at(Vector3::zeros()),
+            target,
+            force: Vector3::zeros(),
+            torque: Vector3::zeros(),
+            contact_v0: vec![0.0; n_points],
+        };
+        let estimator = TorqueEstimator::new(p.torque_estimate.clone());
+        let theta = 1.0 / (1.0 + p.solver.rho_inf);
+        let mut plant = Self {
+            params,
+            mesh,
+            material,
+            attach,
+            theta,
+            sc_mass,
+            target_mass,
+            contact,
+            winch,
+            state,
+            estimator,
+            vtk,
+            outputs: StepOutputs::default(),
+            stats: SolverStats::default(),
+            symbolic: SymbolicCache::default(),
+        };
+        plant.write_vtk()?;
+        Ok(plant)
+    }
+
+    /// The current state.
+    pub fn state(&self) -> &PlantState {
+        &self.state
+    }
+
+    /// Time (s).
+    pub fn time(&self) -> f64 {
+        self.state.t
+    }
+
+    /// The net mesh.
+    pub fn mesh(&self) -> &Mesh {
+        &self.mesh
+    }
+
+    /// Outputs of the last step.
+    pub fn outputs(&self) -> &StepOutputs {
+        &self.outputs
+    }
+
+    /// Solver statistics.
+    pub fn stats(&self) -> &SolverStats {
+        &self.stats
+    }
+
+    /// Phase of the sequence now.
+    pub fn phase(&self) -> Phase {
+        self.params.sequence.phase(self.state.t)
+    }
+
+    /// The degraded contact-torque estimate `contact.torque_est` (N m, body).
+    pub fn torque_estimate(&self) -> Vector3<f64> {
+        self.estimator.output()
+    }
+
+    /// Sets the inputs: force on the spacecraft (N, inertial) and torque (N m, body); an error
+    /// naming the input if not finite.
+    pub fn set_inputs(
+        &mut self,
+        force: Vector3<f64>,
+        torque: Vector3<f64>,
+    ) -> Result<(), ParamError> {
+        for i in 0..3 {
+            ParamError::finite(&format!("force[{}]", i + 1), force[i])?;
+            ParamError::finite(&format!("torque[{}]", i + 1), torque[i])?;
+        }
+        self.state.force = force;
+        self.state.torque = torque;
+        Ok(())
+    }
+
+    /// Total linear momentum of spacecraft, target and net (N s, inertial): the net's is
+    /// `sum_pos (M v)`, the position rows of its consistent momentum.
+    pub fn linear_momentum(&self) -> Vector3<f64> {
+        let s = &self.state;
+        let mv = self.mass_times(&s.v);
+        let mut p = self.sc_mass.mass * s.sc.v + self.target_mass.mass * s.target.v;
+        for node in 0..self.mesh.node_count() {
+            p += Vector3::new(mv[9 * node], mv[9 * node + 1], mv[9 * node + 2]);
+        }
+        p
+    }
+
+    /// Total angular momentum about the inertial origin (N m s, inertial), the net's from its
+    /// consistent mass: `sum over elements of ∫ rho_A r x v dA` (4x4 Gauss).
+    pub fn angular_momentum(&self) -> Vector3<f64> {
+        let s = &self.state;
+        let mut l = s.sc.r.cross(&(self.sc_mass.mass * s.sc.v))
+            + s.sc.q * (self.sc_mass.inertia * s.sc.w)
+            + s.target.r.cross(&(self.target_mass.mass * s.target.v))
+            + s.target.q * (self.target_mass.inertia * s.target.w);
+        let rho = self.material.areal_density();
+        for el in 0..self.mesh.elements.len() {
+            let t = &self.mesh.tables[self.mesh.elements[el].table];
+            let e = self.mesh.element_coords(&s.x, el);
+            let ed = self.mesh.element_coords(&s.v, el);
+            for a in 0..12 {
+                for b in 0..12 {
+                    let m = rho * t.unit_mass[a][b];
+                    if m != 0.0 {
+                        l += m * Vector3::from(e[a]).cross(&Vector3::from(ed[b]));
+                    }
+                }
+            }
+        }
+        l
+    }
+
+    /// Energies now (J).
+    pub fn energies(&self) -> Energies {
+        let s = &self.state;
+        let mv = self.mass_times(&s.v);
+        let net_kinetic = 0.5 * mv.iter().zip(&s.v).map(|(a, b)| a * b).sum::<f64>();
+        let mut net_strain = 0.0;
+        for el in 0..self.mesh.elements.len() {
+            let t = &self.mesh.tables[self.mesh.elements[el].table];
+            let e = self.mesh.element_coords(&s.x, el);
+            net_strain += strain_energy(t, &self.mesh.element_references[el], &self.material, &e);
+        }
+        Energies {
+            spacecraft_kinetic: self.sc_mass.kinetic_energy(&s.sc),
+            target_kinetic: self.target_mass.kinetic_energy(&s.target),
+            net_kinetic,
+            net_strain,
+        }
+    }
+
+    /// `M v` for the net (consistent mass), per DOF.
+    fn mass_times(&self, v: &[f64]) -> Vec<f64> {
+        let rho = self.material.areal_density();
+        let mut out = vec![0.0; v.len()];
+        for el in &self.mesh.elements {
+            let t = &self.mesh.tables[el.table];
+            for a in 0..12 {
+                let ga = 9 * el.nodes[a / 3] + 3 * (a % 3);
+                for b in 0..12 {
+                    let gb = 9 * el.nodes[b / 3] + 3 * (b % 3);
+                    let m = rho * t.unit_mass[a][b];
+                    for c in 0..3 {
+                        out[ga + c] += m * v[gb + c];
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// Number of unknowns of the coupled step.
+    fn unknowns(&self) -> usize {
+        3 * self.attach.n_free + 12
+    }
+
+    /// Advances to `t_end` (s) with internal steps of at most `solver.step`, the last one ending
+    /// exactly at `t_end`. A failed step is retried with halved steps (up to
+    /// `solver.max_step_halvings` times); if it still fails the plant keeps the state of the last
+    /// completed internal step and returns [`PlantError::Discard`] with the reason.
+    pub fn step_to(&mut self, t_end: f64) -> Result<(), PlantError> {
+        if !t_end.is_finite() || t_end < self.state.t - 1e-12 {
+            return Err(PlantError::Discard(format!(
+                "communication point {t_end} s is before the plant time {} s",
+                self.state.t
+            )));
+        }
+        let h_max = self.params.solver.step;
+        while t_end - self.state.t > 1e-12 * t_end.abs().max(1.0) {
+            let remaining = t_end - self.state.t;
+            let mut h = if remaining <= h_max * (1.0 + 1e-6) {
+                remaining
+            } else {
+                h_max
+            };
+            let mut last_err = String::new();
+            let mut done = false;
+            for attempt in 0..=self.params.solver.max_step_halvings {
+                match self.try_step(h) {
+                    Ok((end, outputs, iterations, factorisations, residual)) => {
+                        let exact_end = h == remaining;
+                        self.commit(
+                            end,
+                            outputs,
+                            iterations,
+                            factorisations,
+                            residual,
+                            if exact_end { Some(t_end) } else { None },
+                        )?;
+                        done = true;
+                        break;
+                    }
+                    Err(e) => {
+                        last_err = e;
+                        if attempt < self.params.solver.max_step_halvings {
+                            self.stats.retries += 1;
+                            h *= 0.5;
+                        }
+                    }
+                }
+            }
+            if !done {
+                return Err(PlantError::Discard(format!(
+                    "at t = {:.6} s, step {h:.3e} s after {} halvings: {last_err}",
+                    self.state.t, self.params.solver.max_step_halvings
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    fn commit(
+        &mut self,
+        mut end: PlantState,
+        outputs: StepOutputs,
+        iterations: u64,
+        factorisations: u64,
+        residual: f64,
+        exact_t: Option<f64>,
+    ) -> Result<(), PlantError> {
+        if let Some(t) = exact_t {
+            end.t = t;
+        }
+        self.state = end;
+        self.outputs = outputs;
+        self.stats.steps += 1;
+        self.stats.newton_iterations += iterations;
+        self.stats.factorisations += factorisations;
+        self.stats.last_iterations = iterations;
+        self.stats.last_residual = residual;
+        self.estimator
+            .update(self.state.t, &self.outputs.contact_torque_true);
+        self.write_vtk()
+    }
+
+    fn write_vtk(&mut self) -> Result<(), PlantError> {
+        let Some(vtk) = self.vtk.as_mut() else {
+            return Ok(());
+        };
+        if !vtk.due(self.state.t) {
+            return Ok(());
+        }
+        let s = &self.state;
+        let nodes: Vec<Vector3<f64>> = (0..self.mesh.node_count())
+            .map(|k| Vector3::new(s.x[9 * k], s.x[9 * k + 1], s.x[9 * k + 2]))
+            .collect();
+        let quads: Vec<[usize; 4]> = self.mesh.elements.iter().map(|e| e.nodes).collect();
+        let tension: Vec<f64> = (0..self.mesh.elements.len())
+            .map(|el| {
+                let t = &self.mesh.tables[self.mesh.elements[el].table];
+                let e = self.mesh.element_coords(&s.x, el);
+                // Centre Gauss point (index 4 of 3 x 3) membrane resultants, mean of N11 and N22.
+                let (eps, _) = crate::ancf::element::gauss_point_strains(
+                    t,
+                    &self.mesh.element_references[el],
+                    &e,
+                    4,
+                );
+                let (nres, _) = self.material.membrane(&eps);
+                0.5 * (nres[0] + nres[1])
+            })
+            .collect();
+        let half = self.params.spacecraft.half_extents;
+        let target = BodyFrame {
+            shape: self.params.target.shape,
+            position: s.target.r,
+            orientation: s.target.q,
+            speed: s.target.v.norm(),
+        };
+        let sc = BodyFrame {
+            shape: TargetShape::Box { half_extents: half },
+            position: s.sc.r,
+            orientation: s.sc.q,
+            speed: s.sc.v.norm(),
+        };
+        let net = NetFrame {
+            nodes: &nodes,
+            quads: &quads,
+            tension: &tension,
+        };
+        vtk.write(s.t, &net, &target, &sc)
+            .map_err(|e| param_err("vtk_dir", e))
+    }
+
+    fn slot_map(&self, slot: usize, sc1: &BodyState, t1: f64) -> SlotMap {
+        let isc = 3 * self.attach.n_free;
+        match self.attach.roles[slot] {
+            SlotRole::Free(k) => {
+                let mut g = SMatrix::<f64, 3, 6>::zeros();
+                g.fixed_view_mut::<3, 3>(0, 0)
+                    .copy_from(&Matrix3::identity());
+                SlotMap {
+                    col: 3 * k,
+                    free: true,
+                    g,
+                }
+            }
+            SlotRole::Slave(k) => {
+                let (p, _) = self.attach.body_motion(k, &self.params.rods, t1);
+                let mut g = SMatrix::<f64, 3, 6>::zeros();
+                if self.attach.slaves[k].kind == SlotKind::Position {
+                    g.fixed_view_mut::<3, 3>(0, 0)
+                        .copy_from(&Matrix3::identity());
+                }
+                let rot = sc1.q.to_rotation_matrix().into_inner();
+                g.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-rot * skew(&p)));
+                SlotMap {
+                    col: isc,
+                    free: false,
+                    g,
+                }
+            }
+        }
+    }
+
+    /// One internal step of `h` (s) from the current state; the state is untouched.
+    #[allow(clippy::type_complexity)]
+    fn try_step(&self, h: f64) -> Result<(PlantState, StepOutputs, u64, u64, f64), String> {
+        let s0 = &self.state;
+        let nf = self.attach.n_free;
+        let isc = 3 * nf;
+        let itg = isc + 6;
+        let n = self.unknowns();
+        let mut u = vec![0.0; n];
+        for (slot, role) in self.attach.roles.iter().enumerate() {
+            if let SlotRole::Free(k) = *role {
+                u[3 * k..3 * k + 3].copy_from_slice(&s0.v[3 * slot..3 * slot + 3]);
+            }
+        }
+        u[isc..isc + 3].copy_from_slice(s0.sc.v.as_slice());
+        u[isc + 3..isc + 6].copy_from_slice(s0.sc.w.as_slice());
+        u[itg..itg + 3].copy_from_slice(s0.target.v.as_slice());
+        u[itg + 3..itg + 6].copy_from_slice(s0.target.w.as_slice());
+        let tol = self.params.solver.newton_tol;
+        let mut factor: Option<Factorised> = None;
+        let mut prev = f64::INFINITY;
+        let mut factorisations = 0;
+        let mut triplets = Vec::new();
+        let trace = std::env::var_os("NETPOCKET_TRACE").is_some();
+        for iter in 0..self.params.solver.max_newton_iter {
+            let refactor = factor.is_none();
+            triplets.clear();
+            let clock = std::time::Instant::now();
+            let ev = self.evaluate(h, &u, if refactor { Some(&mut triplets) } else { None });
+            let norm = ev.residual.iter().fold(0.0f64, |m, r| m.max(r.abs()));
+            if trace {
+                let arg = ev
+                    .residual
+                    .iter()
+                    .enumerate()
+                    .fold(
+                        (0, 0.0f64),
+                        |m, (i, r)| if r.abs() > m.1 { (i, r.abs()) } else { m },
+                    );
+                eprintln!(
+                    "t {:.4} h {h:.2e} it {iter} |r| {norm:.3e} at {} of {n} eval {:?} trip {}",
+                    s0.t,
+                    arg.0,
+                    clock.elapsed(),
+                    triplets.len()
+                );
+            }
+            if !norm.is_finite() {
+                return Err(format!("newton: non-finite residual at iteration {iter}"));
+            }
+            if norm <= tol {
+                self.contact.check_penetration(&ev.outputs.contact)?;
+                return Ok((ev.end, ev.outputs, iter as u64, factorisations, norm));
+            }
+            if refactor {
+                let clock = std::time::Instant::now();
+                factor = Some(Factorised::new(n, &triplets, &self.symbolic)?);
+                factorisations += 1;
+                if trace {
+                    eprintln!("  factor {:?}", clock.elapsed());
+                }
+            }
+            let mut delta = ev.residual;
+            factor
+                .as_ref()
+                .expect("factorised above")
+                .solve(&mut delta)?;
+            for (ui, d) in u.iter_mut().zip(&delta) {
+                *ui -= d;
+            }
+            // Modified Newton: keep the factorisation while the residual falls fast.
+            if norm > 0.25 * prev {
+                factor = None;
+            }
+            prev = norm;
+        }
+        Err(format!(
+            "newton: no convergence in {} iterations (residual {prev:.3e} N s above {tol:.1e})",
+            self.params.solver.max_newton_iter
+        ))
+    }
+
+    /// Residual of the coupled step at unknowns `u` and, if asked, the matrix triplets.
+    fn evaluate(
+        &self,
+        h: f64,
+        u: &[f64],
+        mut jac: Option<&mut Vec<(usize, usize, f64)>>,
+    ) -> Evaluation {
+        let s0 = &self.state;
+        let th = self.theta;
+        let t1 = s0.t + h;
+        let nf = self.attach.n_free;
+        let isc = 3 * nf;
+        let itg = isc + 6;
+        let v3 = |i: usize| Vector3::new(u[i], u[i + 1], u[i + 2]);
+        let sc1 = s0.sc.advanced(h, th, &v3(isc), &v3(isc + 3));
+        let tg1 = s0.target.advanced(h, th, &v3(itg), &v3(itg + 3));
+        let rot1 = sc1.q.to_rotation_matrix().into_inner();
+        let n_dof = s0.x.len();
+        let mut x1 = vec![0.0; n_dof];
+        let mut v1 = vec![0.0; n_dof];
+        for (slot, role) in self.attach.roles.iter().enumerate() {
+            let i = 3 * slot;
+            match *role {
+                SlotRole::Free(k) => {
+                    for c in 0..3 {
+                        v1[i + c] = u[3 * k + c];
+                        x1[i + c] =
+                            s0.x[i + c] + h * ((1.0 - th) * s0.v[i + c] + th * u[3 * k + c]);
+                    }
+                }
+                SlotRole::Slave(k) => {
+                    let (p, pd) = self.attach.body_motion(k, &self.params.rods, t1);
+                    let (mut x, mut v) = (rot1 * p, rot1 * (sc1.w.cross(&p) + pd));
+                    if self.attach.slaves[k].kind == SlotKind::Position {
+                        x += sc1.r;
+                        v += sc1.v;
+                    }
+                    x1[i..i + 3].copy_from_slice(x.as_slice());
+                    v1[i..i + 3].copy_from_slice(v.as_slice());
+                }
+            }
+        }
+        let xt: Vec<f64> =
+            s0.x.iter()
+                .zip(&x1)
+                .map(|(a, b)| (1.0 - th) * a + th * b)
+                .collect();
+        let vt: Vec<f64> =
+            s0.v.iter()
+                .zip(&v1)
+                .map(|(a, b)| (1.0 - th) * a + th * b)
+                .collect();
+        let dv: Vec<f64> = v1.iter().zip(&s0.v).map(|(a, b)| a - b).collect();
+
+        // Net rows over every slot: M dv + h Q(x_θ, v_θ) - h F.
+        let mut r_net = self.mass_times(&dv);
+        let rho = self.material.areal_density();
+        let beta = self.params.net.rayleigh_beta;
+        let maps: Option<Vec<SlotMap>> = jac.as_ref().map(|_| {
+            (0..n_dof / 3)
+                .map(|slot| self.slot_map(slot, &sc1, t1))
+                .collect()
+        });
+        let req = TangentRequest {
+            stiffness: h * th * th,
+            damping: th,
+        };
+        for el in 0..self.mesh.elements.len() {
+            let me = &self.mesh.elements[el];
+            let table = &self.mesh.tables[me.table];
+            let e = self.mesh.element_coords(&xt, el);
+            let ed = self.mesh.element_coords(&vt, el);
+            let mut f: ElementVector = [0.0; 36];
+            if let (Some(trip), Some(maps)) = (jac.as_deref_mut(), maps.as_ref()) {
+                let mut k: Box<ElementMatrix> = Box::new([[0.0; 36]; 36]);
+                internal_force(
+                    table,
+                    &self.mesh.element_references[el],
+                    &self.material,
+                    &e,
+                    Some(&ed),
+                    beta,
+                    &mut f,
+                    Some((&mut k, req)),
+                );
+                for a in 0..12 {
+                    for b in 0..12 {
+                        let mab = rho * table.unit_mass[a][b];
+                        let mut blk = Matrix3::zeros();
+                        for i in 0..3 {
+                            for j in 0..3 {
+                                blk[(i, j)] = h * k[3 * a + i][3 * b + j];
+                            }
+                            blk[(i, i)] += mab;
+                        }
+                        let ma = maps[3 * me.nodes[a / 3] + a % 3];
+                        let mb = maps[3 * me.nodes[b / 3] + b % 3];
+                        push_block(trip, &ma, &mb, &blk);
+                    }
+                }
+            } else {
+                internal_force(
+                    table,
+                    &self.mesh.element_references[el],
+                    &self.material,
+                    &e,
+                    Some(&ed),
+                    beta,
+                    &mut f,
+                    None,
+                );
+            }
+            for a in 0..12 {
+                let g = 9 * me.nodes[a / 3] + 3 * (a % 3);
+                for c in 0..3 {
+                    r_net[g + c] += h * f[3 * a + c];
+                }
+            }
+        }
+
+        // Contact between the net and the target at the θ-point.
+        let tgt = s0.target.advanced(
+            h * th,
+            1.0,
+            &((1.0 - th) * s0.target.v + th * tg1.v),
+            &((1.0 - th) * s0.target.w + th * tg1.w),
+        );
+        let mut outputs = StepOutputs::default();
+        let mut target_force = Vector3::zeros();
+        let mut target_torque_body = Vector3::zeros();
+        let mut contact_v0 = s0.contact_v0.clone();
+        let mut contact_pairs: Vec<(Vector3<f64>, Vector3<f64>)> = Vec::new();
+        self.contact.apply(
+            &self.mesh,
+            &xt,
+            &vt,
+            &tgt,
+            &s0.contact_v0,
+            &mut contact_v0,
+            h,
+            th,
+            itg,
+            match (maps.as_deref(), jac.as_deref_mut()) {
+                (Some(m), Some(t)) => Some((m, t)),
+                _ => None,
+            },
+            &mut |g: usize, f: Vector3<f64>| {
+                for c in 0..3 {
+                    r_net[g + c] -= h * f[c];
+                }
+            },
+            &mut target_force,
+            &mut target_torque_body,
+            &mut outputs.contact,
+            &mut contact_pairs,
+        );
+
+        // Winch line on the mouth edge.
+        if let Some((nodes, line)) = &self.winch {
+            let r: Vec<Vector3<f64>> = nodes
+                .iter()
+                .map(|&k| Vector3::new(xt[9 * k], xt[9 * k + 1], xt[9 * k + 2]))
+                .collect();
+            let v: Vec<Vector3<f64>> = nodes
+                .iter()
+                .map(|&k| Vector3::new(vt[9 * k], vt[9 * k + 1], vt[9 * k + 2]))
+                .collect();
+            let tt = s0.t + th * h;
+            let lf = line.forces(tt, &r, &v);
+            outputs.winch_tension = lf.tension;
+            for (j, &k) in nodes.iter().enumerate() {
+                for c in 0..3 {
+                    r_net[9 * k + c] -= h * lf.forces[j][c];
+                }
+            }
+            if let (Some(trip), Some(maps)) = (jac.as_deref_mut(), maps.as_ref()) {
+                line.jacobians(tt, &r, &v, |j, i, dk, dc| {
+                    let blk = -h * (dk * (h * th * th) + dc * th);
+                    push_block(trip, &maps[3 * nodes[j]], &maps[3 * nodes[i]], &blk);
+                });
+            }
+        }
+
+        // Reduce to the unknowns.
+        let n = self.unknowns();
+        let mut res = vec![0.0; n];
+        let mut sc_lin = Vector3::zeros();
+        let mut sc_rot = Vector3::zeros();
+        for (slot, role) in self.attach.roles.iter().enumerate() {
+            let r = Vector3::new(r_net[3 * slot], r_net[3 * slot + 1], r_net[3 * slot + 2]);
+            match *role {
+                SlotRole::Free(k) => res[3 * k..3 * k + 3].copy_from_slice(r.as_slice()),
+                SlotRole::Slave(k) => {
+                    let (p, _) = self.attach.body_motion(k, &self.params.rods, t1);
+                    if self.attach.slaves[k].kind == SlotKind::Position {
+                        sc_lin += r;
+                    }
+                    sc_rot += p.cross(&(rot1.transpose() * r));
+                }
+            }
+        }
+        outputs.net_force_on_sc = -sc_lin / h;
+        outputs.net_torque_on_sc = -sc_rot / h;
+        let (m, j) = (self.sc_mass.mass, self.sc_mass.inertia);
+        let wt = (1.0 - th) * s0.sc.w + th * sc1.w;
+        let rl = m * (sc1.v - s0.sc.v) - h * s0.force + sc_lin;
+        let rr = j * (sc1.w - s0.sc.w) + h * wt.cross(&(j * wt)) - h * s0.torque + sc_rot;
+        res[isc..isc + 3].copy_from_slice(rl.as_slice());
+        res[isc + 3..isc + 6].copy_from_slice(rr.as_slice());
+        let (mt, jt) = (self.target_mass.mass, self.target_mass.inertia);
+        let wtt = (1.0 - th) * s0.target.w + th * tg1.w;
+        let tl = mt * (tg1.v - s0.target.v) - h * target_force;
+        let tr = jt * (tg1.w - s0.target.w) + h * wtt.cross(&(jt * wtt)) - h * target_torque_body;
+        res[itg..itg + 3].copy_from_slice(tl.as_slice());
+        res[itg + 3..itg + 6].copy_from_slice(tr.as_slice());
+        if let Some(trip) = jac.as_deref_mut() {
+            for i in 0..3 {
+                trip.push((isc + i, isc + i, m));
+                trip.push((itg + i, itg + i, mt));
+            }
+            let gyro =
+                |j: &Matrix3<f64>, w: &Vector3<f64>| *j + h * th * (skew(w) * j - skew(&(j * w)));
+            let (gs, gt) = (gyro(&j, &wt), gyro(&jt, &wtt));
+            for a in 0..3 {
+                for b in 0..3 {
+                    trip.push((isc + 3 + a, isc + 3 + b, gs[(a, b)]));
+                    trip.push((itg + 3 + a, itg + 3 + b, gt[(a, b)]));
+                }
+            }
+        }
+        outputs.contact_torque_true = contact_torque_body(&sc1.q, &sc1.r, contact_pairs);
+        let end = PlantState {
+            t: t1,
+            x: x1,
+            v: v1,
+            sc: sc1,
+            target: tg1,
+            force: s0.force,
+            torque: s0.torque,
+            contact_v0,
+        };
+        Evaluation {
+            residual: res,
+            end,
+            outputs,
+        }
+    }
+
+    /// Appends the whole dynamic state (time, net, bodies, inputs, contact memory, estimator,
+    /// VTK progress, statistics, last outputs) to `w`.
+    pub fn write_state(&self, w: &mut StateWriter) {
+        let s = &self.state;
+        w.u64(STATE_VERSION);
+        w.u64(self.mesh.dof_count() as u64);
+        w.f64(s.t);
+        w.f64s(&s.x);
+        w.f64s(&s.v);
+        s.sc.write_state(w);
+        s.target.write_state(w);
+        w.vec3(&s.force);
+        w.vec3(&s.torque);
+        w.f64s(&s.contact_v0);
+        self.estimator.write_state(w);
+        w.u64(self.vtk.is_some() as u64);
+        if let Some(v) = &self.vtk {
+            v.write_state(w);
+        }
+        let st = &self.stats;
+        for x in [
+            st.steps,
+            st.newton_iterations,
+            st.factorisations,
+            st.retries,
+            st.last_iterations,
+        ] {
+            w.u64(x);
+        }
+        w.f64(st.last_residual);
+        let o = &self.outputs;
+        w.vec3(&o.net_force_on_sc);
+        w.vec3(&o.net_torque_on_sc);
+        w.vec3(&o.contact_torque_true);
+        w.f64(o.winch_tension);
+        o.contact.write_state(w);
+    }
+
+    /// Restores a state written by [`Self::write_state`] by a plant of the same parameters.
+    /// On error the plant is unchanged.
+    pub fn read_state(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let mut r = StateReader::new(bytes);
+        let version = r.u64("version")?;
+        if version != STATE_VERSION {
+            return Err(format!(
+                "FMU state version {version}, this plant writes {STATE_VERSION}"
+            ));
+        }
+        let dofs = r.u64("net DOF count")? as usize;
+        if dofs != self.mesh.dof_count() {
+            return Err(format!(
+                "FMU state has {dofs} net DOFs, this plant's mesh has {}",
+                self.mesh.dof_count()
+            ));
+        }
+        let t = r.f64("time")?;
+        let x = r.f64s("net coordinates", dofs)?;
+        let v = r.f64s("net velocities", dofs)?;
+        if x.len() != dofs || v.len() != dofs {
+            return Err("FMU state: net vectors of the wrong length".into());
+        }
+        let sc = BodyState::read_state(&mut r, "spacecraft")?;
+        let target = BodyState::read_state(&mut r, "target")?;
+        let force = r.vec3("force")?;
+        let torque = r.vec3("torque")?;
+        let contact_v0 = r.f64s("contact memory", self.contact.point_count())?;
+        if contact_v0.len() != self.contact.point_count() {
+            return Err("FMU state: contact memory of the wrong length".into());
+        }
+        let mut estimator = self.estimator.clone();
+        estimator.read_state(&mut r)?;
+        let has_vtk = r.u64("vtk flag")? != 0;
+        let mut vtk = self.vtk.clone();
+        match (&mut vtk, has_vtk) {
+            (Some(v), true) => v.read_state(&mut r)?,
+            (None, false) => {}
+            _ => return Err("FMU state: VTK output setting differs from this plant's".into()),
+        }
+        let mut stats = SolverStats::default();
+        stats.steps = r.u64("stats")?;
+        stats.newton_iterations = r.u64("stats")?;
+        stats.factorisations = r.u64("stats")?;
+        stats.retries = r.u64("stats")?;
+        stats.last_iterations = r.u64("stats")?;
+        stats.last_residual = r.f64("stats")?;
+        let outputs = StepOutputs {
+            net_force_on_sc: r.vec3("outputs")?,
+            net_torque_on_sc: r.vec3("outputs")?,
+            contact_torque_true: r.vec3("outputs")?,
+            winch_tension: r.f64("outputs")?,
+            contact: ContactSummary::read_state(&mut r)?,
+        };
+        if r.remaining() != 0 {
+            return Err(format!("FMU state: {} trailing bytes", r.remaining()));
+        }
+        self.state = PlantState {
+            t,
+            x,
+            v,
+            sc,
+            target,
+            force,
+            torque,
+            contact_v0,
+        };
+        self.estimator = estimator;
+        self.vtk = vtk;
+        self.stats = stats;
+        self.outputs = outputs;
+        Ok(())
+    }
+}
+
+/// Version of the byte layout of [`Plant::write_state`].
+pub const STATE_VERSION: u64 = 1;
+
+/// Pushes `G_aᵀ B G_b` for the 3x3 block `B` between slots a and b.
+fn push_block(trip: &mut Vec<(usize, usize, f64)>, a: &SlotMap, b: &SlotMap, blk: &Matrix3<f64>) {
+    if a.free && b.free {
+        for i in 0..3 {
+            for j in 0..3 {
+                trip.push((a.col + i, b.col + j, blk[(i, j)]));
+            }
+        }
+        return;
+    }
+    let full = a.g.transpose() * blk * b.g;
+    let (wa, wb) = (if a.free { 3 } else { 6 }, if b.free { 3 } else { 6 });
+    for i in 0..wa {
+        for j in 0..wb {
+            trip.push((a.col + i, b.col + j, full[(i, j)]));
+        }
+    }
+}

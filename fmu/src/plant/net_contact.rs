@@ -1,0 +1,289 @@
+//! Net-target contact inside the coupled step (net-physics.md, section 5): sample points at
+//! fixed `(xi, eta)` on every element (an `m x m` grid of cell centres), each pushed out of the
+//! target by the normal law `F_n = K δ^1.5 + χ δ^1.5 δ̇` (crate::contact::law) with regularised
+//! Coulomb friction (crate::contact::friction), the target's surface queried through
+//! crate::contact::shape. The force `F` on a net point at `p = S(xi, eta) e` enters the net as
+//! the generalised force `Sᵀ F` and the target as `-F` at `p` (equal and opposite: linear
+//! momentum is untouched). The approach speed `v0` of each point is remembered from its first
+//! touch until it separates (state of the FMU).
+
+use nalgebra::{Matrix3, SMatrix, Vector3};
+
+use crate::ancf::mesh::Mesh;
+use crate::ancf::shape::shape_values;
+use crate::capture::params::{ContactDampingModel, ContactParams, TargetShape};
+use crate::capture::state_bytes::{StateReader, StateWriter};
+use crate::contact::friction::{Friction, Regularisation};
+use crate::contact::law::{DampingLaw, NormalLaw};
+use crate::contact::shape::TargetShape as ContactShape;
+
+use super::body::{skew, BodyState};
+use super::{push_block, SlotMap};
+
+/// Penetration beyond which a step is refused as tunnelling (m).
+pub const PENETRATION_LIMIT: f64 = 0.1;
+
+/// Contact at the end of a step.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ContactSummary {
+    /// Total force of the net on the target (N, inertial).
+    pub force: Vector3<f64>,
+    /// Sum of the normal force magnitudes (N).
+    pub normal_sum: f64,
+    /// Points in contact.
+    pub points: usize,
+    /// Largest penetration (m), 0 without contact.
+    pub max_penetration: f64,
+}
+
+impl ContactSummary {
+    /// Appends the summary.
+    pub fn write_state(&self, w: &mut StateWriter) {
+        w.vec3(&self.force);
+        w.f64(self.normal_sum);
+        w.u64(self.points as u64);
+        w.f64(self.max_penetration);
+    }
+    /// Reads it back.
+    pub fn read_state(r: &mut StateReader) -> Result<Self, String> {
+        Ok(Self {
+            force: r.vec3("contact force")?,
+            normal_sum: r.f64("contact normal sum")?,
+            points: r.u64("contact points")? as usize,
+            max_penetration: r.f64("contact penetration")?,
+        })
+    }
+}
+
+/// The contact model: laws, target surface and the sample points.
+#[derive(Debug, Clone)]
+pub struct ContactModel {
+    law: NormalLaw,
+    friction: Friction,
+    shape: ContactShape,
+    /// Shape-function values at the sample points, per element table.
+    samples: Vec<Vec<[f64; 12]>>,
+    per_element: usize,
+    n_points: usize,
+}
+
+impl ContactModel {
+    /// The model for `params`, target `shape` and the sample grid on `mesh`'s elements.
+    pub fn new(params: &ContactParams, shape: &TargetShape, mesh: &Mesh) -> Result<Self, String> {
+        let damping = match params.damping_model {
+            ContactDampingModel::LankaraniNikravesh => DampingLaw::LankaraniNikravesh,
+            ContactDampingModel::Flores => DampingLaw::Flores,
+            ContactDampingModel::HuntCrossley => DampingLaw::HuntCrossley,
+        };
+        if (params.exponent - 1.5).abs() > 1e-12 {
+            return Err("contact.exponent: the contact law is Hertz's n = 1.5".into());
+        }
+        let law = NormalLaw {
+            stiffness: params.stiffness,
+            restitution: params.restitution,
+            damping,
+            ..NormalLaw::default()
+        };
+        let friction = Friction {
+            coefficient: params.friction,
+            slip_speed: params.stick_speed,
+            regularisation: Regularisation::Linear,
+        };
+        let shape = match *shape {
+            TargetShape::Sphere { radius } => ContactShape::sphere(radius),
+            TargetShape::Box { half_extents } => ContactShape::cuboid(Vector3::from(half_extents)),
+            TargetShape::Cylinder {
+                radius,
+                half_height,
+            } => ContactShape::cylinder(half_height, radius),
+        }
+        .map_err(|e| e.to_string())?;
+        let m = params.samples_per_edge;
+        let samples = mesh
+            .tables
+            .iter()
+            .map(|t| {
+                let mut v = Vec::with_capacity(m * m);
+                for i in 0..m {
+                    for j in 0..m {
+                        let (xi, eta) = ((i as f64 + 0.5) / m as f64, (j as f64 + 0.5) / m as f64);
+                        v.push(shape_values(xi, eta, t.a, t.b));
+                    }
+                }
+                v
+            })
+            .collect();
+        let n_points = m * m * mesh.elements.len();
+        Ok(Self {
+            law,
+            friction,
+            shape,
+            samples,
+            per_element: m * m,
+            n_points,
+        })
+    }
+
+    /// Number of sample points over the mesh (size of the contact memory).
+    pub fn point_count(&self) -> usize {
+        self.n_points
+    }
+
+    /// Number of sample points per element.
+    pub fn points_per_element(&self) -> usize {
+        self.per_element
+    }
+
+    /// Refuses a step whose deepest point went beyond [`PENETRATION_LIMIT`].
+    pub fn check_penetration(&self, s: &ContactSummary) -> Result<(), String> {
+        if s.max_penetration > PENETRATION_LIMIT {
+            Err(format!(
+                "contact.max_penetration: {:.4} m inside the target, beyond {PENETRATION_LIMIT} m (tunnelling: shorten the step or stiffen the contact)",
+                s.max_penetration
+            ))
+        } else {
+            Ok(())
+        }
+    }
+
+    /// Adds the contact forces at the θ-point: `add_net(dof, F)` for the net's generalised force
+    /// (per slot DOF index), the target's force (N, inertial) and torque (N m, body) into
+    /// `target_force`/`target_torque`, the summary, the (point, force-on-net) pairs, and, with
+    /// `jac`, the matrix of the residual rows (`-h Sᵀ F` for the net, `+h F` and
+    /// `h [rho]x Rᵀ F` for the target).
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn apply(
+        &self,
+        mesh: &Mesh,
+        x: &[f64],
+        v: &[f64],
+        target: &BodyState,
+        memory_in: &[f64],
+        memory_out: &mut [f64],
+        h: f64,
+        theta: f64,
+        itg: usize,
+        mut jac: Option<(&[SlotMap], &mut Vec<(usize, usize, f64)>)>,
+        add_net: &mut dyn FnMut(usize, Vector3<f64>),
+        target_force: &mut Vector3<f64>,
+        target_torque: &mut Vector3<f64>,
+        summary: &mut ContactSummary,
+        pairs: &mut Vec<(Vector3<f64>, Vector3<f64>)>,
+    ) {
+        for m in memory_out.iter_mut() {
+            *m = 0.0;
+        }
+        let node = |k: usize| {
+            let g = 9 * k;
+            [
+                Vector3::new(x[g], x[g + 1], x[g + 2]),
+                Vector3::new(x[g + 3], x[g + 4], x[g + 5]),
+                Vector3::new(x[g + 6], x[g + 7], x[g + 8]),
+            ]
+        };
+        // Broad phase: a conservative sphere about each element (centre of its nodes; radius the
+        // farthest node plus the slope terms' reach, generous against the corner overshoot of
+        // the shape functions), against the target's bounding sphere.
+        let reach = self.shape.bounding_radius();
+        let near: Vec<usize> = (0..mesh.elements.len())
+            .filter(|&el| {
+                let e = &mesh.elements[el];
+                let t = &mesh.tables[e.table];
+                let nodes = e.nodes.map(node);
+                let c = (nodes[0][0] + nodes[1][0] + nodes[2][0] + nodes[3][0]) / 4.0;
+                let mut r: f64 = 0.0;
+                for n in &nodes {
+                    r = r.max(
+                        (n[0] - c).norm() * 1.25 + 0.5 * (t.a * n[1].norm() + t.b * n[2].norm()),
+                    );
+                }
+                (c - target.r).norm() <= reach + r
+            })
+            .collect();
+        let rot = target.q.to_rotation_matrix().into_inner();
+        let id3 = |col: usize| {
+            let mut g = SMatrix::<f64, 3, 6>::zeros();
+            g.fixed_view_mut::<3, 3>(0, 0)
+                .copy_from(&Matrix3::identity());
+            SlotMap { col, free: true, g }
+        };
+        let (tmap_v, tmap_w) = (id3(itg), id3(itg + 3));
+        for &el in &near {
+            let me = &mesh.elements[el];
+            for (ip, s) in self.samples[me.table].iter().enumerate() {
+                let mut p = Vector3::zeros();
+                let mut pv = Vector3::zeros();
+                for a in 0..12 {
+                    let g = 9 * me.nodes[a / 3] + 3 * (a % 3);
+                    p += s[a] * Vector3::new(x[g], x[g + 1], x[g + 2]);
+                    pv += s[a] * Vector3::new(v[g], v[g + 1], v[g + 2]);
+                }
+                let rho = p - target.r;
+                let rho_b = rot.transpose() * rho;
+                let probe = self.shape.probe(&rho_b);
+                if probe.penetration <= 0.0 {
+                    continue;
+                }
+                let n = rot * probe.normal;
+                let surf_v = target.v + rot * target.w.cross(&rho_b);
+                let v_rel = pv - surf_v;
+                let rate = -n.dot(&v_rel);
+                let id = el * self.per_element + ip;
+                let v0 = if memory_in[id] > 0.0 {
+                    memory_in[id]
+                } else {
+                    rate.max(self.law.min_approach_speed)
+                };
+                memory_out[id] = v0;
+                let nf = self.law.force(probe.penetration, rate, v0);
+                let proj = Matrix3::identity() - n * n.transpose();
+                let slip = proj * v_rel;
+                let fr = self.friction.force(nf.force, &slip);
+                let f = nf.force * n + fr.force;
+                summary.points += 1;
+                summary.max_penetration = summary.max_penetration.max(probe.penetration);
+                summary.normal_sum += nf.force;
+                summary.force -= f;
+                *target_force -= f;
+                *target_torque -= rho_b.cross(&(rot.transpose() * f));
+                pairs.push((p, f));
+                for a in 0..12 {
+                    add_net(9 * me.nodes[a / 3] + 3 * (a % 3), s[a] * f);
+                }
+                let Some((maps, trip)) = jac.as_mut() else {
+                    continue;
+                };
+                // dF/dp and dF/dv (normal law, turning normal, friction).
+                let dn = rot * probe.normal_gradient * rot.transpose();
+                let fn_dir = n + fr.d_normal_force;
+                let kp = fn_dir * (-nf.d_penetration * n.transpose()) + nf.force * dn;
+                let cv =
+                    fn_dir * (-nf.d_penetration_rate * n.transpose()) + fr.d_slip_velocity * proj;
+                let d = h * theta * theta * kp + theta * cv;
+                let dw = theta * cv * rot * skew(&rho_b);
+                let trq = skew(&rho_b) * rot.transpose();
+                for a in 0..12 {
+                    if s[a] == 0.0 {
+                        continue;
+                    }
+                    let ma = maps[3 * me.nodes[a / 3] + a % 3];
+                    for b in 0..12 {
+                        if s[b] == 0.0 {
+                            continue;
+                        }
+                        let mb = maps[3 * me.nodes[b / 3] + b % 3];
+                        push_block(trip, &ma, &mb, &(-h * s[a] * s[b] * d));
+                    }
+                    push_block(trip, &ma, &tmap_v, &(h * s[a] * d));
+                    push_block(trip, &ma, &tmap_w, &(-h * s[a] * dw));
+                    push_block(trip, &tmap_v, &ma, &(h * s[a] * d));
+                    push_block(trip, &tmap_w, &ma, &(h * s[a] * trq * d));
+                }
+                push_block(trip, &tmap_v, &tmap_v, &(-h * d));
+                push_block(trip, &tmap_v, &tmap_w, &(h * dw));
+                push_block(trip, &tmap_w, &tmap_v, &(-h * trq * d));
+                push_block(trip, &tmap_w, &tmap_w, &(h * trq * dw));
+            }
+        }
+    }
+}
