@@ -270,6 +270,31 @@ impl NetSystem {
     pub fn add_contributor(&mut self, c: Box<dyn ForceContributor>) {
         self.contributors.push(c);
     }
+    /// Membrane strain `[eps_xx, eps_yy, gamma_xy]` and curvature `[k_xx, k_yy, 2 k_xy]` (1/m)
+    /// of element `el` at its Gauss point `g` (0..9, `g = 3 i + j` for `xi_i`, `eta_j`), measured
+    /// from the reference; an error names an index out of range.
+    pub fn gauss_point_strains(
+        &self,
+        el: usize,
+        g: usize,
+    ) -> Result<([f64; 3], [f64; 3]), AncfError> {
+        if el >= self.mesh.elements.len() {
+            return Err(AncfError::invalid("element", format!("{el} out of range")));
+        }
+        if g >= super::shape::N_GAUSS {
+            return Err(AncfError::invalid(
+                "gauss point",
+                format!("{g} out of range (0..9)"),
+            ));
+        }
+        let e = self.mesh.element_coords(&self.q, el);
+        Ok(super::element::gauss_point_strains(
+            &self.mesh.tables[self.mesh.elements[el].table],
+            &self.mesh.element_references[el],
+            &e,
+            g,
+        ))
+    }
     /// Strain energy at the last evaluation (J).
     pub fn last_strain_energy(&self) -> f64 {
         self.last_strain_energy

@@ -311,6 +311,52 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn follower_pressure_uses_lu_and_matches_the_dead_load_at_small_deflection() {
+        let solve = |direction: PressureDirection| {
+            let (mut net, _) = square_plate(8, true);
+            net.set_loads(Loads {
+                pressure: Some(Pressure {
+                    value: 100.0,
+                    direction,
+                }),
+                ..Loads::default()
+            })
+            .unwrap();
+            let mut s = StaticSolver::new(net, NewtonOptions::default()).unwrap();
+            s.solve(0.0, 2).unwrap();
+            let stats = s.stats();
+            (s.system().node_position(4 + 9 * 4)[2], stats)
+        };
+        let (w_dead, st_dead) = solve(PressureDirection::Fixed([0.0, 0.0, 1.0]));
+        let (w_follow, st_follow) = solve(PressureDirection::Follower);
+        assert_eq!(st_dead.lu_factorizations, 0);
+        assert!(st_follow.lu_factorizations > 0, "{st_follow:?}");
+        // the normal tilts by the slope (~3e-4 rad): the two loads agree to ~1e-7
+        assert!(
+            (w_follow - w_dead).abs() < 1e-5 * w_dead.abs(),
+            "{w_follow} vs {w_dead}"
+        );
+        // strains of the bent plate: curvature at a centre-side Gauss point
+        let (mut net, _) = square_plate(8, true);
+        net.set_loads(Loads {
+            pressure: Some(Pressure {
+                value: 100.0,
+                direction: PressureDirection::Follower,
+            }),
+            ..Loads::default()
+        })
+        .unwrap();
+        let mut s = StaticSolver::new(net, NewtonOptions::default()).unwrap();
+        s.solve(0.0, 1).unwrap();
+        let (_, kappa) = s.system().gauss_point_strains(27, 8).unwrap();
+        assert!(
+            kappa[0] < 0.0 && kappa[1] < 0.0,
+            "a plate pushed up is curved down: {kappa:?}"
+        );
+        assert!(s.system().gauss_point_strains(64, 0).is_err());
+    }
+
+    #[test]
     fn bad_load_steps_and_singular_systems_are_errors() {
         let mesh = Mesh::rectangular_plate(1.0, 1.0, 2, 2).unwrap();
         let net = NetSystem::new(mesh, Arc::new(NetPlate::kevlar_default()));
