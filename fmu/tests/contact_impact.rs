@@ -414,3 +414,154 @@ fn box_sliding_on_a_fixed_plate_decelerates_at_mu_g() {
     );
     assert!((distance / (speed * speed / (2.0 * mu * g)) - 1.0).abs() < 0.01);
 }
+
+/// What the spinning sphere did in the free net.
+struct Spin {
+    /// Spin rate about x at the start and the end (rad/s, body = inertial axes here).
+    omega: (f64, f64),
+    /// Total angular momentum of net + sphere about the origin at the start, and its largest
+    /// drift (N m s).
+    l0: f64,
+    dl: f64,
+    /// Largest drift of total linear momentum (N s) and its initial size.
+    p0: f64,
+    dp: f64,
+    /// `μ Σ ∫ F_n ρ dt` (N m s): the friction moment's impulse if every point slips along the
+    /// sphere's surface velocity, `ρ` a point's distance from the spin axis.
+    friction_impulse: f64,
+    max_points: usize,
+    iterations_per_step: f64,
+}
+
+/// A 20 kg sphere of radius 0.8 m spinning at `spin` rad/s about x (parallel to the net) is
+/// pressed at 0.3 m/s into the middle of a free 4 m × 4 m Kevlar net (4 × 4 elements) with
+/// friction `mu`; `steps` steps of 1 ms.
+fn spin_in_free_net(mu: f64, spin: f64, steps: usize) -> Spin {
+    let mesh = Mesh::rectangular_plate(4.0, 4.0, 4, 4).unwrap();
+    let net = NetSystem::new(mesh, Arc::new(NetPlate::kevlar_default()));
+    let (mass, radius) = (20.0, 0.8);
+    let target =
+        RigidBody::with_principal_inertia(mass, [0.4 * mass * radius * radius; 3]).unwrap();
+    // Centred over the contact point at (1.9375, 1.9375) of element 5.
+    let mut state = RigidBodyState::at_rest(Vector3::new(1.9375, 1.9375, radius + 0.005));
+    state.velocity = Vector3::new(0.0, 0.0, -0.3);
+    state.body_rates = Vector3::new(spin, 0.0, 0.0);
+    let parameters = ContactParameters {
+        friction: Friction {
+            coefficient: mu,
+            ..Friction::default()
+        },
+        ..ContactParameters::default()
+    };
+    let sys = NetTargetSystem::new(
+        net,
+        target,
+        TargetShape::sphere(radius).unwrap(),
+        state,
+        parameters,
+    )
+    .unwrap();
+    let n = sys.dof_count();
+    let mut v = vec![0.0; n];
+    v[n - 6..n - 3].copy_from_slice(state.velocity.as_slice());
+    v[n - 3..].copy_from_slice(state.body_rates.as_slice());
+    let opts = NewtonOptions {
+        residual_tolerance: 1e-9,
+        full_newton: true,
+        ..NewtonOptions::default()
+    };
+    let h = 1e-3;
+    let mut solver = DynamicSolver::with_velocity(
+        sys,
+        0.0,
+        h,
+        GeneralizedAlpha::new(0.8).unwrap(),
+        opts,
+        Some(&v),
+    )
+    .unwrap();
+    let momenta = |s: &DynamicSolver<NetTargetSystem>| {
+        let sys = s.system();
+        let vel = s.velocity();
+        let mut ts = *sys.target_state();
+        ts.velocity = Vector3::new(vel[n - 6], vel[n - 5], vel[n - 4]);
+        ts.body_rates = Vector3::new(vel[n - 3], vel[n - 2], vel[n - 1]);
+        let p = Vector3::from(sys.net().linear_momentum(&vel[..n - 6]))
+            + sys.target().linear_momentum(&ts);
+        let l = Vector3::from(sys.net().angular_momentum(&vel[..n - 6]))
+            + sys.target().angular_momentum(&ts);
+        (p, l)
+    };
+    let (p0, l0) = momenta(&solver);
+    let (mut dp, mut dl, mut impulse, mut max_points) = (0.0_f64, 0.0_f64, 0.0, 0);
+    for _ in 0..steps {
+        let rep = step_coupled(&mut solver).unwrap().clone();
+        let x = solver.system().target_state().position;
+        max_points = max_points.max(rep.active_points);
+        impulse += h
+            * mu
+            * rep
+                .points
+                .iter()
+                .map(|p| {
+                    let d = p.position - x;
+                    -p.force_on_target.dot(&p.normal) * d.y.hypot(d.z)
+                })
+                .sum::<f64>();
+        let (p, l) = momenta(&solver);
+        dp = dp.max((p - p0).norm());
+        dl = dl.max((l - l0).norm());
+    }
+    let st = solver.stats();
+    let w = solver.system().target_state().orientation * solver.system().target_state().body_rates;
+    Spin {
+        omega: (spin, w.x),
+        l0: l0.norm(),
+        dl,
+        p0: p0.norm(),
+        dp,
+        friction_impulse: impulse,
+        max_points,
+        iterations_per_step: st.iterations as f64 / st.steps as f64,
+    }
+}
+
+#[test]
+fn sphere_spinning_in_a_free_net_loses_spin_to_friction_and_keeps_angular_momentum() {
+    let inertia = 0.4 * 20.0 * 0.8 * 0.8;
+    for mu in [0.25, 0.0] {
+        let s = spin_in_free_net(mu, 5.0, 250);
+        let spin_loss = inertia * (s.omega.0 - s.omega.1);
+        eprintln!(
+            "spinning sphere, μ = {mu}: ω_x {:.4} -> {:.6} rad/s, J Δω {spin_loss:.4e} N m s vs \
+             μ Σ∫F_n ρ dt {:.4e}; up to {} points; |L0| {:.3}, max |ΔL| {:.2e}; |P0| {:.3}, \
+             max |ΔP| {:.2e}; {:.1} iterations per step",
+            s.omega.0,
+            s.omega.1,
+            s.friction_impulse,
+            s.max_points,
+            s.l0,
+            s.dl,
+            s.p0,
+            s.dp,
+            s.iterations_per_step
+        );
+        assert!(s.max_points >= 1, "the sphere must touch the net");
+        // Generalized-alpha conserves linear momentum exactly and angular momentum to its
+        // accuracy (measured 2.8e-8 relative here, with or without friction).
+        assert!(s.dp < 1e-12 * s.p0, "linear momentum drift {:e}", s.dp);
+        assert!(s.dl < 1e-7 * s.l0, "angular momentum drift {:e}", s.dl);
+        if mu > 0.0 {
+            // The spin lost is the friction moment's impulse (measured within 0.1 %).
+            assert!(spin_loss > 0.0 && s.friction_impulse > 0.0);
+            assert!(
+                (spin_loss / s.friction_impulse - 1.0).abs() < 0.02,
+                "spin loss {spin_loss} vs friction impulse {}",
+                s.friction_impulse
+            );
+        } else {
+            // Normal forces on a sphere pass through its centre: no friction, no spin change.
+            assert!((s.omega.1 - s.omega.0).abs() < 1e-10 * s.omega.0);
+        }
+    }
+}
