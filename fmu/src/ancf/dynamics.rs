@@ -478,6 +478,68 @@ mod tests {
         );
     }
 
+    #[test]
+    fn stiffness_proportional_damping_decays_the_first_mode_at_beta_omega_squared() {
+        // Kelvin-Voigt damping beta K: modal damping ratio beta omega / 2, so the energy of the
+        // first mode decays as exp(-beta omega_1^2 t) (omega_1 of this mesh, from inverse iteration).
+        let (mut net, _) = square_plate(4, false);
+        let omega = crate::ancf::modal::lowest_mode(&mut net, 0.0, 40)
+            .unwrap()
+            .omega;
+        net.set_loads(Loads {
+            pressure: Some(Pressure {
+                value: 1000.0,
+                direction: PressureDirection::Fixed([0.0, 0.0, 1.0]),
+            }),
+            ..Loads::default()
+        })
+        .unwrap();
+        let mut s = StaticSolver::new(net, NewtonOptions::default()).unwrap();
+        s.solve(0.0, 1).unwrap();
+        let mut net = s.into_system();
+        net.set_loads(Loads::default()).unwrap();
+        let beta = 1e-5;
+        net.set_damping(crate::ancf::net::StructuralDamping {
+            stiffness_proportional: beta,
+            mass_proportional: 0.0,
+        })
+        .unwrap();
+        let opts = NewtonOptions {
+            residual_tolerance: 1e-9,
+            ..NewtonOptions::default()
+        };
+        let mut d =
+            DynamicSolver::new(net, 0.0, 5e-4, GeneralizedAlpha::new(1.0).unwrap(), opts).unwrap();
+        let energy = |d: &DynamicSolver<NetSystem>| {
+            d.system().kinetic_energy(d.velocity()) + d.system().strain_energy()
+        };
+        // average the energy over one period around t1 and t2 (it oscillates slightly with the
+        // damping force's phase)
+        let period = 2.0 * std::f64::consts::PI / omega;
+        let mut mean_energy = |d: &mut DynamicSolver<NetSystem>, until: f64| {
+            while d.time() < until - period {
+                d.step().unwrap();
+            }
+            let (mut acc, mut n) = (0.0, 0);
+            while d.time() < until {
+                d.step().unwrap();
+                acc += energy(d);
+                n += 1;
+            }
+            acc / n as f64
+        };
+        let e1 = mean_energy(&mut d, 0.2);
+        let e2 = mean_energy(&mut d, 0.7);
+        let rate = -(e2 / e1).ln() / 0.5;
+        let expected = beta * omega * omega;
+        eprintln!("energy decay rate {rate} 1/s, beta omega^2 = {expected} 1/s");
+        // measured: 0.87070 vs 0.87065 1/s
+        assert!(
+            (rate - expected).abs() < 0.01 * expected,
+            "{rate} vs {expected}"
+        );
+    }
+
     fn spinning_pocket(rho_inf: f64, h: f64, steps: usize) -> (f64, f64, f64) {
         let mesh = Mesh::pocket(&PocketGeometry::with_element_size(2.0)).unwrap();
         let net = NetSystem::new(mesh, Arc::new(NetPlate::kevlar_default()));
