@@ -848,6 +848,21 @@ mod tests {
     /// A 2 m × 2 m plate (2 × 2 elements), slightly deformed, and a rotating, moving sphere of
     /// radius 0.5 m pressed 3 cm into it.
     fn system(friction: Friction, centre: Vector3<f64>) -> NetTargetSystem {
+        system_with(
+            TargetShape::sphere(0.5).unwrap(),
+            Vector3::new(0.3, -0.2, 0.5),
+            friction,
+            centre,
+        )
+    }
+
+    /// The same plate against a target of `shape` at `centre`, rotated by `rotation` (rad).
+    fn system_with(
+        shape: TargetShape,
+        rotation: Vector3<f64>,
+        friction: Friction,
+        centre: Vector3<f64>,
+    ) -> NetTargetSystem {
         let mesh = Mesh::rectangular_plate(2.0, 2.0, 2, 2).unwrap();
         let material = Arc::new(IsotropicPlate::new(2e9, 0.3, 0.01, 1000.0).unwrap());
         let mut net = NetSystem::new(mesh, material);
@@ -865,19 +880,12 @@ mod tests {
         )
         .unwrap();
         let mut state = RigidBodyState::at_rest(centre);
-        state.orientation = UnitQuaternion::from_scaled_axis(Vector3::new(0.3, -0.2, 0.5));
+        state.orientation = UnitQuaternion::from_scaled_axis(rotation);
         let parameters = ContactParameters {
             friction,
             ..ContactParameters::default()
         };
-        NetTargetSystem::new(
-            net,
-            target,
-            TargetShape::sphere(0.5).unwrap(),
-            state,
-            parameters,
-        )
-        .unwrap()
+        NetTargetSystem::new(net, target, shape, state, parameters).unwrap()
     }
 
     struct Harness {
@@ -997,6 +1005,61 @@ mod tests {
             assert!(
                 k < 1e-6 && c < 1e-6,
                 "{regularisation:?}: stiffness error {k:e}, damping error {c:e}"
+            );
+        }
+    }
+
+    #[test]
+    fn contact_jacobian_matches_finite_differences_for_box_cylinder_and_convex_mesh() {
+        // Flat faces (box, convex hull: G = 0, the normal turns only with the target) and the
+        // cylinder's curved side (G = (I - e_y e_yᵀ - n nᵀ)/ρ), each slightly tilted and
+        // pressed about 3 cm into the plate, with friction.
+        let hull: Vec<Vector3<f64>> = [
+            [-0.6, -0.5, -0.3],
+            [0.6, -0.45, -0.3],
+            [0.55, 0.5, -0.32],
+            [-0.6, 0.5, -0.28],
+            [-0.4, -0.3, 0.3],
+            [0.4, -0.3, 0.35],
+            [0.3, 0.4, 0.3],
+            [-0.35, 0.35, 0.3],
+        ]
+        .iter()
+        .map(|v| Vector3::new(v[0], v[1], v[2]))
+        .collect();
+        let cases = [
+            (
+                "box",
+                TargetShape::cuboid(Vector3::new(0.6, 0.5, 0.3)).unwrap(),
+                0.3,
+            ),
+            ("cylinder", TargetShape::cylinder(0.6, 0.5).unwrap(), 0.5),
+            ("convex mesh", TargetShape::convex_hull(&hull).unwrap(), 0.3),
+        ];
+        let friction = Friction {
+            coefficient: 0.3,
+            slip_speed: 0.02,
+            regularisation: Regularisation::Linear,
+        };
+        for (name, shape, depth) in cases {
+            let sys = system_with(
+                shape,
+                Vector3::new(0.04, -0.03, 0.4),
+                friction,
+                Vector3::new(1.01, 0.98, depth - 0.03),
+            );
+            let mut h = Harness::new(sys);
+            let _ = h.residual(None);
+            h.sys.contact.commit_step();
+            let _ = h.residual(None);
+            let active = h.sys.contact.report().active_points;
+            let k = check_jacobian(&mut h, false);
+            let c = check_jacobian(&mut h, true);
+            eprintln!("{name}: {active} points, stiffness error {k:.2e}, damping error {c:.2e}");
+            assert!(active >= 4, "{name}: only {active} points in contact");
+            assert!(
+                k < 1e-6 && c < 1e-6,
+                "{name}: stiffness error {k:e}, damping error {c:e}"
             );
         }
     }
