@@ -516,7 +516,7 @@ mod tests {
         // average the energy over one period around t1 and t2 (it oscillates slightly with the
         // damping force's phase)
         let period = 2.0 * std::f64::consts::PI / omega;
-        let mut mean_energy = |d: &mut DynamicSolver<NetSystem>, until: f64| {
+        let mean_energy = |d: &mut DynamicSolver<NetSystem>, until: f64| {
             while d.time() < until - period {
                 d.step().unwrap();
             }
