@@ -1,7 +1,9 @@
 //! Static equilibrium `g(q, 0, t) = 0` of an [`ImplicitSystem`] by Newton's method with load
 //! stepping: the loads are scaled by `lambda = i / n` (the evaluation's `load_factor`) and the
 //! prescribed displacements likewise, `i = 1..=n`, each load step solved by Newton from the
-//! previous one. Newton policy: [`crate::ancf::newton`] (full Newton by default here).
+//! previous one. Newton policy: [`crate::ancf::newton`] (modified Newton unless
+//! `full_newton` is set); a converged load step ends with one more residual evaluation, so the
+//! reactions belong to the final state.
 
 use super::error::AncfError;
 use super::newton::{NewtonCore, NewtonOptions, SolverStats};
@@ -34,7 +36,8 @@ impl<S: ImplicitSystem> std::fmt::Debug for StaticSolver<S> {
 }
 
 impl<S: ImplicitSystem> StaticSolver<S> {
-    /// Builds the solver; `options.full_newton` is forced on unless `modified` is true.
+    /// Builds the solver: the pattern, its slot maps and (at the first factorisation) the
+    /// symbolic analysis, once.
     pub fn new(mut system: S, options: NewtonOptions) -> Result<Self, AncfError> {
         options.validate()?;
         let core = NewtonCore::new(&mut system)?;
