@@ -1,11 +1,15 @@
 """Parameter sweeps: a 3-run grid gives the same numbers serially, in a process pool and on a
-dask LocalCluster (2 worker processes); a failing run is recorded and the sweep goes on."""
+dask LocalCluster (2 worker processes); a failing run is recorded and the sweep goes on.
+
+The grid of initial tilts, whose attitude peak has a closed form, runs on the stand-in
+rigid-body plant of ``standins.py`` under the REAL AttitudeController in mode 0 (PD). A short
+sweep of the escape scenario on the REAL FMUs (coarse mesh) runs in a process pool and on a
+dask LocalCluster at the end."""
 
 from __future__ import annotations
 
 import csv
 import math
-import os
 import pathlib
 import sys
 
@@ -14,17 +18,18 @@ import pytest
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))
 
 from netpocket_sim.interface import FmuInterface  # noqa: E402
-from netpocket_sim.scenarios import Scenario  # noqa: E402
+from netpocket_sim.scenarios import Scenario, load_scenario  # noqa: E402
 from netpocket_sim.sweep import SweepDefinition, grid, run_sweep, runs_from_list, write_csv  # noqa: E402
+from standins import standin_plant  # noqa: E402,F401 - the fixture
 
-_DIR = os.environ.get("NETPOCKET_FMU_DIR")
+PD = Scenario(name="tilt", controller={"mode": 0})
+"""The base of the tilt sweeps: the real controller's PD baseline."""
 
 
 @pytest.fixture(scope="module")
-def fmus(request) -> tuple[pathlib.Path, pathlib.Path]:
-    if _DIR:
-        return pathlib.Path(_DIR) / "NetPocket.fmu", pathlib.Path(_DIR) / "AttitudeController.fmu"
-    return request.getfixturevalue("plant_fmu"), request.getfixturevalue("controller_fmu")
+def fmus(standin_plant, controller_fmu) -> tuple[pathlib.Path, pathlib.Path]:
+    """The stand-in rigid body and the real controller."""
+    return standin_plant, controller_fmu
 
 
 def _tilts(plant: FmuInterface) -> list[list[float]]:
@@ -37,7 +42,7 @@ def _tilts(plant: FmuInterface) -> list[list[float]]:
 def definition(fmus) -> SweepDefinition:
     plant = FmuInterface.read(fmus[0])
     runs = grid(plant={"sc.q0": _tilts(plant)})
-    return SweepDefinition(Scenario(name="tilt"), runs, stop_time=3.0, step_size=0.02)
+    return SweepDefinition(PD, runs, stop_time=3.0, step_size=0.02)
 
 
 @pytest.fixture(scope="module")
@@ -59,8 +64,10 @@ def test_grid_expands_vectors_and_the_product():
 
 def test_serial_sweep_metrics_scale_with_the_tilt(serial):
     assert [r["status"] for r in serial] == ["completed"] * 3
-    # the loop is linear for small angles: the attitude peak is the initial tilt (deg) itself
+    # the PD loop (critically damped about y: zeta = Kd / (2 sqrt(Kp J / 2)) = 1 at the
+    # declared gains) decays without overshoot: the attitude peak is the initial tilt (deg)
     for r, deg in zip(serial, (0.2, 0.5, 1.0)):
+        assert r["not_applied"] == ""
         assert r["att_peak_deg.y"] == pytest.approx(2 * math.degrees(math.sin(math.radians(deg) / 2)), rel=1e-9)
         assert r["att_peak_deg.x"] < 1e-9
 
@@ -85,7 +92,7 @@ def test_a_failing_run_is_recorded_and_the_sweep_goes_on(fmus):
     runs = runs_from_list([{"plant": {"sc.q0": good}}, {"plant": {"no.such.parameter": 1.0}}, {"plant": {"sc.q0": good}}])
     # the undeclared name is dropped by the scenario layer (warned), so make run 1 fail for real:
     runs = (runs[0], runs[1].__class__(1, {"sc.q0[1]": float("inf")}), runs[2])
-    defn = SweepDefinition(Scenario(name="fail"), runs, stop_time=0.5, step_size=0.05)
+    defn = SweepDefinition(PD, runs, stop_time=0.5, step_size=0.05)
     rows = run_sweep(defn, *fmus, executor="local", workers=2)
     assert [r["status"] for r in rows] == ["completed", "failed", "completed"]
     assert "sc.q0[1]" in rows[1]["error"]
