@@ -1,6 +1,8 @@
 //! Net-target contact through the implicit generalized-alpha solver: a ball dropped on a stiff,
-//! supported plate (restitution of each damping law, Hertz peak force and duration) and a
-//! target striking a free-floating net (momentum conservation).
+//! supported plate (restitution of each damping law, Hertz peak force and duration), a box
+//! sliding on a fixed plate (deceleration μ g), a target striking a free-floating membrane and
+//! Kevlar net (momentum conservation), and a sphere spinning in a free net (spin lost to
+//! friction, total angular momentum kept).
 
 use nalgebra::{Matrix3, Vector3};
 use netpocket::ancf::constraints::NodeCoordinates;
@@ -268,8 +270,10 @@ fn target_striking_a_free_membrane_conserves_momentum() {
 #[test]
 fn target_striking_a_free_kevlar_net_conserves_momentum() {
     // The real net: tension-only Kevlar 49 threads, 0.045 kg/m², 1.95e6 N/m per direction
-    // (NetPlate::kevlar_default), struck at 1 m/s. Full Newton: the tension/slack switch makes
-    // the modified-Newton reuse policy expensive here (see the report in the module docs).
+    // (NetPlate::kevlar_default), struck at 1 m/s. Full Newton: with the slack switch many Gauss
+    // points cross the smoothing band (1e-4 strain) in every step, and the modified-Newton reuse
+    // policy costs more than it saves (measured over these 200 steps: 26.9 iterations and 15.4
+    // factorisations per step against 7.9 and 8.2 with full Newton; 3.4 with linear threads).
     let s = strike_free_net(Arc::new(NetPlate::kevlar_default()), 1.0, 200, true);
     s.print("free Kevlar net");
     assert!(

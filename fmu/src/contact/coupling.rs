@@ -16,9 +16,15 @@
 //!
 //! Every derivative is exact (tested against finite differences), so Newton converges
 //! quadratically through impacts. The approach speed `v0` of the damping law is a property of a
-//! contact episode: it is the normal approach speed at the end of the step in which the point
-//! first penetrated, frozen from then until the point leaves the target (the Newton matrix treats
-//! it as a constant).
+//! contact episode: it is the normal approach speed `δ̇` at the first Newton iterate of the step
+//! that finds the point inside the target (the predictor, or the first iterate that reaches it),
+//! frozen from then until the point leaves the target, so the Newton matrix, which treats it as
+//! a constant, is the exact derivative of the residual at every iterate. (Re-reading `δ̇` at
+//! every iterate made `v0` a hidden function of the unknowns: with the light Kevlar net Newton
+//! then stalled at a residual of about 1e-2 N.)
+//!
+//! [`step_coupled`] steps a [`DynamicSolver`] of a [`NetTargetSystem`] and answers in
+//! [`ContactError`]: the solver's failures become [`ContactError::NewtonDivergence`].
 //!
 //! [`NetTargetContact`] is the piece the plant composes: it adds its residual and matrix entries
 //! at given DOF offsets. [`NetTargetSystem`] is the reference composition (net + one free
