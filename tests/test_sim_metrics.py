@@ -1,4 +1,5 @@
-"""system.md's metrics against closed forms on synthetic signals (no FMU needed)."""
+"""system.md's metrics against closed forms on synthetic signals (the reference test reads the
+real controller's declared tow and attitude parameters; no simulation)."""
 
 from __future__ import annotations
 
@@ -151,3 +152,77 @@ def test_quaternion_product_against_rotation_composition():
     ab = m.quat_multiply(a, b)
     for k in range(5):
         np.testing.assert_allclose(rot(ab[k]), rot(a[k]) @ rot(b[k]), atol=1e-12)
+
+
+def _run_record(t: np.ndarray, q: np.ndarray, r: np.ndarray, force: np.ndarray, phase: np.ndarray) -> np.ndarray:
+    """A recorded run as the master writes it (time, sc.q[1..4], sc.r[1..3], contact.force_norm, phase)."""
+    names = ["time"] + [f"sc.q[{i}]" for i in (1, 2, 3, 4)] + [f"sc.r[{i}]" for i in (1, 2, 3)]
+    dtype = [(n, np.float64) for n in names] + [("contact.force_norm", np.float64), ("phase", np.int32)]
+    data = np.zeros(len(t), dtype=dtype)
+    data["time"] = t
+    for i in range(4):
+        data[f"sc.q[{i + 1}]"] = q[:, i]
+    for i in range(3):
+        data[f"sc.r[{i + 1}]"] = r[:, i]
+    data["contact.force_norm"] = force
+    data["phase"] = phase
+    return data
+
+
+def test_run_metrics_take_errors_against_the_controllers_references(controller_fmu):
+    """system.md: the attitude error from the plant quaternion against the controller's q_d,
+    the position error relative to the tow reference r0 + d n s(tau) (n normalised). The
+    synthetic spacecraft follows both references exactly except for a known wobble about and
+    along y; every other error component must vanish, and the metrics must be the wobble's."""
+    from netpocket_sim.interface import FmuInterface
+    from netpocket_sim.report import attitude_reference_for, run_metrics, tow_reference_for
+
+    ctl = FmuInterface.read(controller_fmu)
+    half = math.radians(30.0) / 2
+    q_d = attitude_reference_for(ctl, {"q_d[1]": math.cos(half), "q_d[4]": math.sin(half)})
+    np.testing.assert_allclose(q_d, [math.cos(half), 0, 0, math.sin(half)], atol=1e-15)
+    np.testing.assert_array_equal(attitude_reference_for(ctl, {}), [1.0, 0.0, 0.0, 0.0])  # start values
+    ref = tow_reference_for(ctl, {"tow.direction[1]": 1.0, "tow.r0[1]": 0.1, "tow.r0[3]": -0.2})
+    # the rest from the FMU's declared start values (system.md: 10 s, 10 s, 1 m, +y)
+    assert (ref.t_start, ref.duration, ref.distance) == tuple(ctl.start_value(n) for n in ("tow.t_start", "tow.duration", "tow.distance"))
+    assert ref.direction == (1.0, ctl.start_value("tow.direction[2]"), 0.0) and ref.origin == (0.1, 0.0, -0.2)
+
+    t = np.arange(2001) * 0.01
+    a_pos, a_att = 3e-3, math.radians(0.02)
+    theta = a_att * np.sin(2 * np.pi * t)  # rotation about body y relative to q_d
+    wobble = np.column_stack([np.cos(theta / 2), 0 * t, np.sin(theta / 2), 0 * t])
+    q = m.quat_multiply(np.broadcast_to(q_d, wobble.shape), wobble)
+    r_ref = ref(t)
+    s = 10 * ((t - 10) / 10).clip(0, 1) ** 3 - 15 * ((t - 10) / 10).clip(0, 1) ** 4 + 6 * ((t - 10) / 10).clip(0, 1) ** 5
+    np.testing.assert_allclose(r_ref, np.column_stack([0.1 + s / math.sqrt(2), s / math.sqrt(2), -0.2 + 0 * t]), atol=1e-15)
+    r = r_ref + np.column_stack([0 * t, a_pos * np.sin(2 * np.pi * t), 0 * t])
+    force = np.where(t >= 9.2, 40.0, 0.0)
+    phase = (t >= 10.0).astype(np.int32)
+    out = run_metrics(_run_record(t, q, r, force, phase), q_ref=q_d, r_ref=ref)
+
+    assert out["t_tow_s"] == 10.0 and out["first_contact_s"] == pytest.approx(9.2, abs=1e-12)
+    assert out["att_peak_deg.y"] == pytest.approx(math.degrees(2 * math.sin(a_att / 2)), rel=1e-9)
+    assert out["att_jitter_deg.y"] == pytest.approx(math.degrees(2 * math.sin(a_att / 2)), rel=1e-9)
+    assert out["pos_peak_m.y"] == pytest.approx(a_pos, rel=1e-9)
+    assert out["pos_jitter_m.y"] == pytest.approx(a_pos, rel=1e-9)
+    # over whole periods the windowed RMS of a sine is A / sqrt(2) (1 s window = 101 samples)
+    assert out["pos_rms_m.y"] == pytest.approx(a_pos / math.sqrt(2), rel=2e-2)
+    for k in ("att_peak_deg", "att_jitter_deg", "att_rms_deg", "pos_peak_m", "pos_jitter_m", "pos_rms_m"):
+        for axis in "xz":
+            assert abs(out[f"{k}.{axis}"]) < 1e-12, (k, axis, out[f"{k}.{axis}"])
+    # impact excursion over 2 s after the first contact: the wobble's full swing
+    assert out["pos_impact_m.y"] == pytest.approx(abs(a_pos * np.sin(2 * np.pi * t[920:1121]) - a_pos * np.sin(2 * np.pi * 9.2)).max(), rel=1e-9)
+    assert out["tow_force_max_N"] == out["tow_force_mean_N"] == 40.0
+    # without the references the same run shows the tow itself and the 30 deg offset as error
+    raw = run_metrics(_run_record(t, q, r, force, phase))
+    assert raw["pos_peak_m.x"] == pytest.approx(0.1 + 1 / math.sqrt(2), rel=1e-9)
+    assert raw["att_peak_deg.z"] > 29.0
+
+
+def test_tow_reference_rejects_bad_values():
+    from netpocket_sim.report import TowReference
+
+    with pytest.raises(ValueError, match="tow.direction: must be a finite non-zero"):
+        TowReference(direction=(0.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match="tow.duration: must be a positive"):
+        TowReference(duration=0.0)

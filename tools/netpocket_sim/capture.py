@@ -9,20 +9,24 @@ from typing import Sequence
 
 from .interface import FmuInterface
 from .master import MasterOptions, SimulationResult, simulate
-from .report import TowReference, Windows, run_metrics, tow_reference_for
+import numpy as np
+
+from .report import TowReference, Windows, attitude_reference_for, run_metrics, tow_reference_for
 from .scenarios import Resolved, Scenario, resolve
 
 
 @dataclass
 class CaptureRun:
-    """A finished run: the result, its metrics, what of the scenario was applied, and the
-    position reference used (None: the origin)."""
+    """A finished run: the result, its metrics, what of the scenario was applied, the
+    position reference (None: the origin) and the attitude reference q_d (None: identity)
+    the errors were taken against."""
 
     scenario: Scenario
     result: SimulationResult
     metrics: dict[str, float]
     resolved: Resolved
     reference: TowReference | None
+    attitude_reference: np.ndarray | None = None
 
 
 def run_capture(
@@ -36,7 +40,9 @@ def run_capture(
     scheme: str = "gauss-seidel",
     windows: Windows = Windows(),
 ) -> CaptureRun:
-    """Run ``scenario`` on the two FMUs and compute system.md's metrics.
+    """Run ``scenario`` on the two FMUs and compute system.md's metrics: the attitude error
+    from the plant's quaternion ``sc.q`` against the controller's q_d, the position error of
+    ``sc.r`` against the controller's tow reference (:func:`~.report.tow_reference_for`).
 
     Args:
         stop_time, step_size: s; override the scenario's (which override the plant's defaults).
@@ -57,5 +63,6 @@ def run_capture(
     )
     result = simulate(plant_fmu, controller_fmu, options)
     reference = tow_reference_for(controller, resolved.controller)
-    values = run_metrics(result.data, windows, r_ref=reference)
-    return CaptureRun(scenario, result, values, resolved, reference)
+    q_d = attitude_reference_for(controller, resolved.controller)
+    values = run_metrics(result.data, windows, q_ref=q_d, r_ref=reference)
+    return CaptureRun(scenario, result, values, resolved, reference, q_d)

@@ -71,7 +71,7 @@ def _cmd_capture(a: argparse.Namespace) -> int:
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     write_data_csv(run.result.data, out / f"{scenario.name}.csv")
-    figures = plot_run(run.result.data, out, scenario.name, run.reference)
+    figures = plot_run(run.result.data, out, scenario.name, run.reference, run.attitude_reference)
     title = f"{scenario.name}: {scenario.description}"
     table = metrics_markdown(run.metrics, title)
     status = f"\nrun status: {run.result.status} at t = {run.result.last_time:.6g} s\n"

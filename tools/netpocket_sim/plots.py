@@ -47,12 +47,14 @@ def plot_run(
     out_dir: str | Path,
     prefix: str,
     r_ref: Callable[[np.ndarray], np.ndarray] | None = None,
+    q_ref: np.ndarray | None = None,
 ) -> dict[str, Path]:
     """Write the figures of one run into ``out_dir`` as ``<prefix>_<figure>.png``.
 
     Args:
         data: a recorded run (``time`` plus output columns).
         r_ref: the position reference (as in :func:`~.report.run_metrics`), zero if None.
+        q_ref: the attitude reference (scalar-first quaternion), identity if None.
 
     Returns:
         figure name -> file, for the figures whose signals were recorded.
@@ -63,7 +65,7 @@ def plot_run(
     made: dict[str, Path] = {}
     q = _vector(data, "sc.q")
     if q is not None:
-        e = m.attitude_error_deg(q)
+        e = m.attitude_error_deg(q, q_ref)
         made["attitude_error"] = _axes_figure(
             t, e, "e (deg)", f"{prefix}: spacecraft attitude error", out / f"{prefix}_attitude_error.png"
         )

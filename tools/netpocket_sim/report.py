@@ -36,45 +36,81 @@ class Windows:
 
 @dataclass(frozen=True)
 class TowReference:
-    """The spacecraft's position reference: ``distance`` m along body axis ``axis`` (0, 1, 2)
-    with the quintic profile from ``t_start`` over ``duration`` s (system.md, Towing)."""
+    """The spacecraft's position reference the controller follows (system.md, Towing; the
+    controller's guidance): r_ref(t) = r0 + d n s(tau), tau = (t - t_start) / duration
+    clamped to [0, 1], s the quintic 10 tau^3 - 15 tau^4 + 6 tau^5, n = direction / |direction|.
+
+    Attributes:
+        t_start: start of the tow, s.
+        duration: tow duration, s (> 0).
+        distance: d, m.
+        direction: n before normalisation (inertial), non-zero.
+        origin: r0, the reference before the tow, m (inertial).
+    """
 
     t_start: float = 10.0
     duration: float = 10.0
     distance: float = 1.0
-    axis: int = 1
+    direction: tuple[float, float, float] = (0.0, 1.0, 0.0)
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        n = np.asarray(self.direction, dtype=float)
+        if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) == 0.0:
+            raise ValueError(f"tow.direction: must be a finite non-zero 3-vector, got {self.direction}")
+        o = np.asarray(self.origin, dtype=float)
+        if o.shape != (3,) or not np.all(np.isfinite(o)):
+            raise ValueError(f"tow.r0: must be a finite 3-vector, got {self.origin}")
+        if not (np.isfinite(self.duration) and self.duration > 0):
+            raise ValueError(f"tow.duration: must be a positive number of s, got {self.duration}")
 
     def __call__(self, t: np.ndarray) -> np.ndarray:
         """r_ref(t), (N, 3) m."""
-        r = np.zeros((len(t), 3))
-        r[:, self.axis] = m.quintic_profile(t, self.t_start, self.duration, self.distance)
-        return r
+        n = np.asarray(self.direction, dtype=float)
+        n = n / np.linalg.norm(n)
+        s = m.quintic_profile(t, self.t_start, self.duration, self.distance)
+        return np.asarray(self.origin, dtype=float)[None, :] + s[:, None] * n[None, :]
+
+
+def _parameter(controller: FmuInterface, parameters: Mapping[str, Scalar], name: str, default: float) -> float:
+    """A controller parameter's value: set in ``parameters``, else the FMU's start, else ``default``."""
+    if name in parameters:
+        return float(parameters[name])
+    if controller.has(name) and controller.variables[name].start is not None:
+        return float(controller.start_value(name))
+    return default
 
 
 def tow_reference_for(controller: FmuInterface, parameters: Mapping[str, Scalar]) -> TowReference | None:
     """The tow reference the controller follows, if it declares one.
 
-    A controller that declares no parameter whose name starts with ``tow`` (the PD placeholder)
-    holds the origin: None. Otherwise the values of ``tow.t_start``, ``tow.duration``,
-    ``tow.distance`` (set in ``parameters``, else the FMU's start values, else system.md's
-    10 s, 10 s, 1 m) are used.
+    A controller that declares no parameter whose name starts with ``tow`` holds the origin:
+    None. Otherwise ``tow.t_start``, ``tow.duration``, ``tow.distance``,
+    ``tow.direction[1..3]`` and ``tow.r0[1..3]`` (set in ``parameters``, else the FMU's start
+    values, else system.md's 10 s, 10 s, 1 m, +y, origin) are used.
     """
     names = [n for n in controller.parameters if n.startswith("tow")]
     if not names:
         return None
-
-    def value(name: str, default: float) -> float:
-        if name in parameters:
-            return float(parameters[name])
-        if controller.has(name) and controller.variables[name].start is not None:
-            return float(controller.start_value(name))
-        return default
-
     return TowReference(
-        t_start=value("tow.t_start", 10.0),
-        duration=value("tow.duration", 10.0),
-        distance=value("tow.distance", 1.0),
+        t_start=_parameter(controller, parameters, "tow.t_start", 10.0),
+        duration=_parameter(controller, parameters, "tow.duration", 10.0),
+        distance=_parameter(controller, parameters, "tow.distance", 1.0),
+        direction=tuple(_parameter(controller, parameters, f"tow.direction[{i}]", d) for i, d in zip((1, 2, 3), (0.0, 1.0, 0.0))),
+        origin=tuple(_parameter(controller, parameters, f"tow.r0[{i}]", 0.0) for i in (1, 2, 3)),
     )
+
+
+def attitude_reference_for(controller: FmuInterface, parameters: Mapping[str, Scalar]) -> np.ndarray | None:
+    """The desired attitude q_d = ``q_d[1..4]`` the controller holds (set in ``parameters``,
+    else its start values), normalised; None if the controller declares none (identity)."""
+    if len(controller.vector_names("q_d", "parameter")) != 4:
+        return None
+    q = np.array([_parameter(controller, parameters, f"q_d[{i}]", 1.0 if i == 1 else 0.0) for i in (1, 2, 3, 4)])
+    n = np.linalg.norm(q)
+    if not (np.isfinite(n) and n > 0):
+        raise ValueError(f"q_d: not an attitude quaternion: {q}")
+    return q / n
 
 
 def _vector(data: np.ndarray, base: str) -> np.ndarray | None:
@@ -95,7 +131,8 @@ def run_metrics(
 
     Keys: ``<metric>.<axis>`` for per-axis metrics, e.g. ``att_jitter_deg.y``,
     ``pos_rms_m.z``; scalars ``first_contact_s``, ``tow_force_max_N``, ``tow_force_mean_N``,
-    ``tow_force_rms_N``, ``t_end_s``. Metrics whose signals were not recorded are absent; the
+    ``tow_force_rms_N``, ``t_end_s``, ``t_tow_s`` (start of the window of the jitter, RMS and
+    tow force). Metrics whose signals were not recorded are absent; the
     impact excursion is NaN-free: absent when no contact happened.
     """
     t = data["time"].astype(float)
@@ -109,6 +146,7 @@ def run_metrics(
         t_tow = windows.t_tow
     if t_tow >= t[-1] - 2 * (t[1] - t[0]):
         t_tow = float(t[0] + 0.5 * (t[-1] - t[0]))  # short run: second half
+    out["t_tow_s"] = t_tow
     span = t[-1] - t_tow
     rms_window = min(windows.rms_window, 0.5 * span)
 
@@ -164,6 +202,12 @@ _LABELS = {
     "pos_jitter_m": "position jitter amplitude, tow (m)",
     "pos_rms_m": "position windowed RMS, tow (m)",
     "pos_impact_m": "position impact excursion (m)",
+    "t_end_s": "end of the run (s)",
+    "t_tow_s": "start of the tow window (s)",
+    "first_contact_s": "first net-target contact (s)",
+    "tow_force_max_N": "contact force while towing, max (N)",
+    "tow_force_mean_N": "contact force while towing, mean (N)",
+    "tow_force_rms_N": "contact force while towing, RMS (N)",
 }
 
 
@@ -183,5 +227,5 @@ def metrics_markdown(values: Mapping[str, float], title: str = "") -> str:
     scalars = [k for k in values if not ("." in k and k.rsplit(".", 1)[1] in AXES)]
     if scalars:
         lines += ["", "| quantity | value |", "| --- | ---: |"]
-        lines += [f"| {k} | {values[k]:.6g} |" for k in scalars]
+        lines += [f"| {_LABELS.get(k, k)} | {values[k]:.6g} |" for k in scalars]
     return "\n".join(lines) + "\n"
