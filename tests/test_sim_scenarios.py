@@ -1,13 +1,20 @@
-"""Scenario files, their resolution against the FMUs (warn once), and the capture CLI end to end."""
+"""Scenario files, their resolution against the REAL FMUs (every variable declared; warn once
+about undeclared ones), and ``python -m netpocket_sim capture --scenario escape`` end to end on
+the real plant and controller (the coarse 2 m net mesh the scenario chooses), with its metrics
+recomputed independently from the CSV it writes."""
 
 from __future__ import annotations
 
+import csv
 import math
 import os
 import pathlib
+import subprocess
 import sys
+import time
 import warnings
 
+import numpy as np
 import pytest
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))
@@ -16,14 +23,13 @@ from netpocket_sim.cli import main  # noqa: E402
 from netpocket_sim.interface import FmuInterface  # noqa: E402
 from netpocket_sim.scenarios import ScenarioWarning, list_scenarios, load_scenario, parse_scenario, resolve  # noqa: E402
 
-_DIR = os.environ.get("NETPOCKET_FMU_DIR")
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
-def fmus(request) -> tuple[pathlib.Path, pathlib.Path]:
-    if _DIR:
-        return pathlib.Path(_DIR) / "NetPocket.fmu", pathlib.Path(_DIR) / "AttitudeController.fmu"
-    return request.getfixturevalue("plant_fmu"), request.getfixturevalue("controller_fmu")
+def fmus(plant_fmu, controller_fmu) -> tuple[pathlib.Path, pathlib.Path]:
+    """The real FMUs (dist/)."""
+    return plant_fmu, controller_fmu
 
 
 def test_paper_scenarios_hold_the_papers_numbers():
@@ -63,15 +69,108 @@ def test_resolve_applies_only_declared_names_and_warns_once(fmus):
     assert set(res.plant) | {m.split(".", 1)[1] for m in res.missing if m.startswith("NetPocket.")} == set(s.plant)
 
 
-def test_capture_cli_end_to_end(fmus, tmp_path, capsys):
-    fmu_dir = pathlib.Path(fmus[0]).parent
-    rc = main(["capture", "--scenario", "escape", "--fmu-dir", str(fmu_dir), "--out", str(tmp_path), "--stop-time", "2", "--step-size", "0.02"])
-    assert rc == 0
-    printed = capsys.readouterr().out
+def test_every_scenario_file_uses_only_variables_the_real_fmus_declare(fmus):
+    plant, ctl = FmuInterface.read(fmus[0]), FmuInterface.read(fmus[1])
+    for name in list_scenarios():
+        s = load_scenario(name)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", ScenarioWarning)  # any undeclared name fails here
+            res = resolve(s, plant, ctl)
+        assert res.missing == ()
+        plant.check_settable(res.plant)  # within the declared min/max
+        ctl.check_settable(res.controller)
+
+
+def test_the_capture_scenarios_choose_the_coarse_mesh(fmus):
+    """The default capture scenario and the paper's second one set the plant's mesh
+    resolution explicitly to its coarse 2 m elements (3 around x 6 along a 5.78 m x 12 m
+    module), the mesh that runs a 20 s capture in a few minutes."""
+    plant = FmuInterface.read(fmus[0])
+    for name in ("escape", "spin"):
+        s = load_scenario(name)
+        assert s.plant["net.n_around"] == 3 and s.plant["net.n_along"] == 6, name
+        assert plant.has("net.n_around", "parameter") and plant.has("net.n_along", "parameter")
+    assert math.ceil(5.78 / 2.0) == 3 and math.ceil(12.0 / 2.0) == 6
+
+
+def _columns(path: pathlib.Path) -> dict[str, np.ndarray]:
+    with path.open() as fh:
+        rows = list(csv.reader(fh))
+    header, body = rows[0], np.array(rows[1:], dtype=float)
+    return {n: body[:, i] for i, n in enumerate(header)}
+
+
+def _table(md: str) -> dict[str, list[float]]:
+    """The metrics table's rows: label -> values (x, y, z, or one value)."""
+    out: dict[str, list[float]] = {}
+    for line in md.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) in (2, 4) and cells[0] not in ("metric", "quantity", "---") and not cells[1].startswith("-"):
+            try:
+                out[cells[0]] = [float(c) for c in cells[1:]]
+            except ValueError:
+                continue
+    return out
+
+
+def test_capture_cli_escape_end_to_end_on_the_real_fmus(fmus, tmp_path):
+    """``python -m netpocket_sim capture --scenario escape`` on the real FMUs: runs the whole
+    20 s (10 s capture, 10 s tow) on the coarse mesh, writes the CSV, the PNG figures and
+    metrics.md, and the table holds system.md's metrics, which are recomputed here from the
+    CSV: the attitude error 2 sign(q0) q_i (deg) of the plant quaternion (q_d = identity, the
+    controller's start value) and the position error against the quintic tow reference of the
+    controller's declared tow.* start values."""
+    plant_fmu, ctl_fmu = fmus
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "tools"))
+    t0 = time.perf_counter()
+    proc = subprocess.run(
+        [sys.executable, "-m", "netpocket_sim", "capture", "--scenario", "escape",
+         "--fmu-dir", str(pathlib.Path(plant_fmu).parent), "--out", str(tmp_path)],
+        capture_output=True, text=True, env=env, timeout=600,
+    )
+    wall = time.perf_counter() - t0
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    print(f"escape capture, coarse mesh: {wall:.1f} s wall")
     md = (tmp_path / "metrics.md").read_text()
-    assert "| metric | x | y | z |" in md and "| metric | x | y | z |" in printed
-    lines = (tmp_path / "escape.csv").read_text().splitlines()
-    assert lines[0].startswith("time,") and len(lines) == 1 + 101
-    assert float(lines[-1].split(",")[0]) == 2.0
-    assert (tmp_path / "escape_attitude_error.png").stat().st_size > 1000
-    assert (tmp_path / "escape_control_torque.png").stat().st_size > 1000
+    assert "| metric | x | y | z |" in md and md.split("\n")[0] in proc.stdout
+    assert "run status: completed at t = 20 s" in md
+    assert "not applied" not in md
+    for fig in ("attitude_error", "position_error", "collision_force", "control_torque", "target_relative"):
+        assert (tmp_path / f"escape_{fig}.png").stat().st_size > 1000, fig
+
+    col = _columns(tmp_path / "escape.csv")
+    t = col["time"]
+    assert len(t) == 2001 and t[-1] == 20.0
+    rows = _table(md)
+    labels = {
+        "attitude error peak (deg)", "attitude jitter amplitude, tow (deg)", "attitude windowed RMS, tow (deg)",
+        "position error peak (m)", "position jitter amplitude, tow (m)", "position windowed RMS, tow (m)",
+        "attitude impact excursion (deg)", "position impact excursion (m)",
+        "contact force while towing, max (N)", "contact force while towing, mean (N)", "first net-target contact (s)",
+    }
+    assert labels <= set(rows), sorted(labels - set(rows))
+    for label, values in rows.items():
+        assert all(math.isfinite(v) for v in values), label
+
+    # independent recomputation from the CSV
+    ctl = FmuInterface.read(ctl_fmu)
+    assert [ctl.start_value(f"q_d[{i}]") for i in (1, 2, 3, 4)] == [1.0, 0.0, 0.0, 0.0]
+    q = np.column_stack([col[f"sc.q[{i}]"] for i in (1, 2, 3, 4)])
+    e_att = np.degrees(2 * np.sign(np.where(q[:, 0] == 0, 1, q[:, 0]))[:, None] * q[:, 1:])
+    tau = np.clip((t - ctl.start_value("tow.t_start")) / ctl.start_value("tow.duration"), 0, 1)
+    n = np.array([ctl.start_value(f"tow.direction[{i}]") for i in (1, 2, 3)])
+    r0 = np.array([ctl.start_value(f"tow.r0[{i}]") for i in (1, 2, 3)])
+    r_ref = r0 + ctl.start_value("tow.distance") * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)[:, None] * n / np.linalg.norm(n)
+    e_pos = np.column_stack([col[f"sc.r[{i}]"] for i in (1, 2, 3)]) - r_ref
+    tow = t >= rows["start of the tow window (s)"][0] - 1e-9
+    np.testing.assert_allclose(rows["attitude error peak (deg)"], np.abs(e_att).max(axis=0), rtol=1e-3)
+    np.testing.assert_allclose(rows["position error peak (m)"], np.abs(e_pos).max(axis=0), rtol=1e-3)
+    np.testing.assert_allclose(rows["position jitter amplitude, tow (m)"], np.ptp(e_pos[tow], axis=0) / 2, rtol=1e-3)
+    np.testing.assert_allclose(rows["attitude jitter amplitude, tow (deg)"], np.ptp(e_att[tow], axis=0) / 2, rtol=1e-3)
+    f = col["contact.force_norm"]
+    assert rows["contact force while towing, max (N)"][0] == pytest.approx(f[tow].max(), rel=1e-5)
+    tc = rows["first net-target contact (s)"][0]
+    assert tc == pytest.approx(t[np.flatnonzero(f > 0)[0]], abs=1e-9) and 0 < tc < 20
+    # the plant's phase output marks the tow; the spacecraft ends near the towed reference
+    assert rows["start of the tow window (s)"][0] == pytest.approx(t[np.flatnonzero(col["phase"] >= 1)[0]])
+    assert abs(e_pos[-1, 1]) < 0.1 * ctl.start_value("tow.distance")

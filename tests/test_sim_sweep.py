@@ -97,3 +97,25 @@ def test_a_failing_run_is_recorded_and_the_sweep_goes_on(fmus):
     assert [r["status"] for r in rows] == ["completed", "failed", "completed"]
     assert "sc.q0[1]" in rows[1]["error"]
     assert rows[0]["att_peak_deg.y"] == rows[2]["att_peak_deg.y"]
+
+
+def test_short_escape_sweep_on_the_real_fmus_locally_and_on_dask(plant_fmu, controller_fmu, tmp_path):
+    """Two 1 s runs of the escape scenario (coarse mesh) on the REAL FMUs, the paper's hybrid
+    (mode 5) against the PD baseline (mode 0): both complete in a process pool and on a dask
+    LocalCluster with identical numbers (the runs are deterministic), every scenario variable
+    applied."""
+    base = load_scenario("escape")
+    runs = grid(controller={"mode": [5, 0]})
+    defn = SweepDefinition(base, runs, stop_time=1.0, step_size=0.01)
+    local = run_sweep(defn, plant_fmu, controller_fmu, executor="local", workers=2)
+    assert [r["status"] for r in local] == ["completed"] * 2, [r["error"] for r in local]
+    assert all(r["not_applied"] == "" for r in local)
+    assert [r["t_end_s"] for r in local] == [1.0, 1.0]
+    assert [r["AttitudeController.mode"] for r in local] == [5, 0]
+    for r in local:
+        assert all(math.isfinite(v) for v in r.values() if isinstance(v, float))
+    on_dask = run_sweep(defn, plant_fmu, controller_fmu, executor="dask", address="local", workers=2)
+    assert _numbers(on_dask) == _numbers(local)
+    path = write_csv(local, tmp_path / "sweep_escape.csv")
+    with path.open() as fh:
+        assert len(list(csv.DictReader(fh))) == 2
