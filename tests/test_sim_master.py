@@ -210,18 +210,15 @@ def test_record_selection_and_partial_last_step(pd_fmus):
     assert np.all(res.data["sc.q[1]"] == 1.0) and np.all(res.data["torque[2]"] == 0.0)
 
 
-def test_zero_quaternion_start_is_an_error_not_a_nan(fmus):
-    """A zero start quaternion is a bad parameter: the plant refuses it (fmi2Error) or the
-    master stops at the first non-finite output; either way a SimulationError (or the
-    parameter's ValueError) names it, and no run silently records a NaN."""
-    plant_fmu, ctl_fmu = fmus
-    plant = FmuInterface.read(plant_fmu)
-    names = plant.vector_names("sc.q0", "parameter")
-    if not names:
-        pytest.skip("the plant declares no sc.q0 parameter")
-    try:
-        res = simulate(plant_fmu, ctl_fmu, MasterOptions(stop_time=0.1, step_size=0.05, plant_parameters=dict.fromkeys(names, 0.0)))
-    except (SimulationError, ValueError) as exc:
-        assert "NetPocket" in str(exc) or "sc.q0" in str(exc)
-    else:  # the plant normalised or replaced it: then every recorded value is finite
-        assert all(np.all(np.isfinite(res.data[n])) for n in res.data.dtype.names if res.data[n].dtype.kind == "f")
+def test_zero_quaternion_start_is_refused_by_the_controller_not_a_nan(pd_fmus):
+    """A zero start quaternion of the rigid body reaches the real controller in its
+    initialisation mode; it refuses it (fmi2Error naming q and the norm), the master raises a
+    SimulationError naming the controller and the call, and no run records a NaN."""
+    plant_fmu, ctl_fmu = pd_fmus
+    names = FmuInterface.read(plant_fmu).vector_names("sc.q0", "parameter")
+    assert len(names) == 4
+    with pytest.raises(SimulationError) as info:
+        simulate(plant_fmu, ctl_fmu, MasterOptions(stop_time=0.1, step_size=0.05, plant_parameters=dict.fromkeys(names, 0.0)))
+    msg = str(info.value)
+    assert "AttitudeController: fmi2ExitInitializationMode at t = 0 s" in msg
+    assert "q: quaternion norm 0 is not close to 1" in msg
