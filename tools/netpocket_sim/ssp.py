@@ -283,7 +283,10 @@ def run_with_fmpy(path: str | Path, step_size: float, stop_time: float | None = 
     fmpy's runner ignores the SSD's ParameterBindings, so they are passed as its
     ``parameter_set`` argument (names ``<component>.<variable>``). It is a Jacobi scheme that
     starts every connector at 0.0 (so the controller's first step sees q = (0, 0, 0, 0)), sets
-    no inputs during initialisation and does not handle fmi2Discard.
+    no inputs during initialisation and does not handle fmi2Discard. The real
+    AttitudeController refuses the zero quaternion (fmi2Error at its first fmi2DoStep: "q:
+    quaternion norm 0 is not close to 1"), so with fmpy 0.3.32 this runner cannot drive the
+    real system; :func:`run_ssp` can. It raises fmpy's FMICallException then.
 
     Returns:
         fmpy's structured array: ``time`` then ``<component>.<connector>`` columns.
