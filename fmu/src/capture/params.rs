@@ -117,9 +117,10 @@ pub struct NetParams {
     pub density: f64,
     /// In-plane shear stiffness as a fraction of A11 (-): a square net trellises, 1e-2.
     pub shear_fraction: f64,
-    /// Compressive stiffness as a fraction of the tensile one (-): threads buckle, 1e-3.
+    /// Compressive stiffness as a fraction of the tensile one (-): threads buckle, 1e-2 (at 1e-3
+    /// the slack, wrinkling net stalls Newton and triples the run time of the escape scenario).
     pub compression_fraction: f64,
-    /// Strain band over which the tension-only law switches smoothly (-), 1e-4.
+    /// Strain band over which the tension-only law switches smoothly (-), 1e-3 (same reason).
     pub slack_band: f64,
     /// Stiffness-proportional (Rayleigh beta) damping of the net (s), 1e-3.
     pub rayleigh_beta: f64,
@@ -135,8 +136,8 @@ impl Default for NetParams {
             youngs_modulus: 124e9,
             density: 1440.0,
             shear_fraction: 1e-2,
-            compression_fraction: 1e-3,
-            slack_band: 1e-4,
+            compression_fraction: 1e-2,
+            slack_band: 1e-3,
             rayleigh_beta: 1e-3,
         }
     }
@@ -308,7 +309,7 @@ pub struct SolverParams {
     pub rho_inf: f64,
     /// Newton tolerance on the scaled residual (-), 1e-8.
     pub newton_tol: f64,
-    /// Newton iterations before a step counts as failed, 25.
+    /// Newton iterations before a step counts as failed, 60 (modified Newton: cheap iterations).
     pub max_newton_iter: usize,
     /// Step halvings tried before a communication step is discarded, 6.
     pub max_step_halvings: usize,
@@ -320,7 +321,7 @@ impl Default for SolverParams {
             step: 5e-3,
             rho_inf: 0.7,
             newton_tol: 1e-8,
-            max_newton_iter: 25,
+            max_newton_iter: 60,
             max_step_halvings: 6,
         }
     }

@@ -33,6 +33,8 @@ pub mod body;
 pub mod linear_solver;
 pub mod net_contact;
 
+use std::sync::Arc;
+
 use nalgebra::{Matrix3, SMatrix, Vector3};
 
 use crate::ancf::element::{
@@ -171,6 +173,22 @@ pub struct Plant {
     outputs: StepOutputs,
     stats: SolverStats,
     symbolic: SymbolicCache,
+    jacobian: Option<Jacobian>,
+}
+
+/// Where the reused Newton matrix was built: the step's start state, length and unknowns.
+#[derive(Debug, Clone, PartialEq)]
+struct JacobianOrigin {
+    state: PlantState,
+    h: f64,
+    u: Vec<f64>,
+}
+
+/// A factorised Newton matrix kept for the next steps, with its origin.
+#[derive(Debug, Clone)]
+struct Jacobian {
+    factor: Arc<Factorised>,
+    origin: JacobianOrigin,
 }
 
 /// What one residual evaluation produces.
@@ -295,6 +313,7 @@ impl Plant {
             outputs: StepOutputs::default(),
             stats: SolverStats::default(),
             symbolic: SymbolicCache::default(),
+            jacobian: None,
         };
         plant.write_vtk()?;
         Ok(plant)
@@ -455,8 +474,9 @@ impl Plant {
             let mut done = false;
             for attempt in 0..=self.params.solver.max_step_halvings {
                 match self.try_step(h) {
-                    Ok((end, outputs, iterations, factorisations, residual)) => {
+                    Ok((end, outputs, iterations, factorisations, residual, jacobian)) => {
                         let exact_end = h == remaining;
+                        self.jacobian = jacobian;
                         self.commit(
                             end,
                             outputs,
@@ -593,7 +613,10 @@ impl Plant {
 
     /// One internal step of `h` (s) from the current state; the state is untouched.
     #[allow(clippy::type_complexity)]
-    fn try_step(&self, h: f64) -> Result<(PlantState, StepOutputs, u64, u64, f64), String> {
+    fn try_step(
+        &self,
+        h: f64,
+    ) -> Result<(PlantState, StepOutputs, u64, u64, f64, Option<Jacobian>), String> {
         let s0 = &self.state;
         let nf = self.attach.n_free;
         let isc = 3 * nf;
@@ -610,7 +633,12 @@ impl Plant {
         u[itg..itg + 3].copy_from_slice(s0.target.v.as_slice());
         u[itg + 3..itg + 6].copy_from_slice(s0.target.w.as_slice());
         let tol = self.params.solver.newton_tol;
-        let mut factor: Option<Factorised> = None;
+        // Modified Newton across steps: start from the last step's matrix if it was built for
+        // this step length (the matrix's origin is part of the state, so a restored plant
+        // rebuilds the very same factorisation).
+        let mut current: Option<Jacobian> =
+            self.jacobian.as_ref().filter(|j| j.origin.h == h).cloned();
+        let mut factor: Option<Arc<Factorised>> = current.as_ref().map(|j| j.factor.clone());
         let mut prev = f64::INFINITY;
         let mut factorisations = 0;
         let mut triplets = Vec::new();
@@ -619,8 +647,15 @@ impl Plant {
             let refactor = factor.is_none();
             triplets.clear();
             let clock = std::time::Instant::now();
-            let ev = self.evaluate(h, &u, if refactor { Some(&mut triplets) } else { None });
-            let norm = ev.residual.iter().fold(0.0f64, |m, r| m.max(r.abs()));
+            let ev = self.evaluate(s0, h, &u, if refactor { Some(&mut triplets) } else { None });
+            // NaN-aware: f64::max would drop a NaN and call a broken step converged.
+            let norm = ev.residual.iter().fold(0.0f64, |m, r| {
+                if r.is_finite() {
+                    m.max(r.abs())
+                } else {
+                    f64::INFINITY
+                }
+            });
             if trace {
                 let arg = ev
                     .residual
@@ -643,11 +678,27 @@ impl Plant {
             }
             if norm <= tol {
                 self.contact.check_penetration(&ev.outputs.contact)?;
-                return Ok((ev.end, ev.outputs, iter as u64, factorisations, norm));
+                return Ok((
+                    ev.end,
+                    ev.outputs,
+                    iter as u64,
+                    factorisations,
+                    norm,
+                    current,
+                ));
             }
             if refactor {
                 let clock = std::time::Instant::now();
-                factor = Some(Factorised::new(n, &triplets, &self.symbolic)?);
+                let f = Arc::new(Factorised::new(n, &triplets, &self.symbolic)?);
+                factor = Some(f.clone());
+                current = Some(Jacobian {
+                    factor: f,
+                    origin: JacobianOrigin {
+                        state: s0.clone(),
+                        h,
+                        u: u.clone(),
+                    },
+                });
                 factorisations += 1;
                 if trace {
                     eprintln!("  factor {:?}", clock.elapsed());
@@ -662,7 +713,7 @@ impl Plant {
                 *ui -= d;
             }
             // Modified Newton: keep the factorisation while the residual falls fast.
-            if norm > 0.25 * prev {
+            if norm > 0.9 * prev {
                 factor = None;
             }
             prev = norm;
@@ -676,11 +727,11 @@ impl Plant {
     /// Residual of the coupled step at unknowns `u` and, if asked, the matrix triplets.
     fn evaluate(
         &self,
+        s0: &PlantState,
         h: f64,
         u: &[f64],
         mut jac: Option<&mut Vec<(usize, usize, f64)>>,
     ) -> Evaluation {
-        let s0 = &self.state;
         let th = self.theta;
         let t1 = s0.t + h;
         let nf = self.attach.n_free;
@@ -924,17 +975,9 @@ impl Plant {
     /// Appends the whole dynamic state (time, net, bodies, inputs, contact memory, estimator,
     /// VTK progress, statistics, last outputs) to `w`.
     pub fn write_state(&self, w: &mut StateWriter) {
-        let s = &self.state;
         w.u64(STATE_VERSION);
         w.u64(self.mesh.dof_count() as u64);
-        w.f64(s.t);
-        w.f64s(&s.x);
-        w.f64s(&s.v);
-        s.sc.write_state(w);
-        s.target.write_state(w);
-        w.vec3(&s.force);
-        w.vec3(&s.torque);
-        w.f64s(&s.contact_v0);
+        write_dynamic(&self.state, w);
         self.estimator.write_state(w);
         w.u64(self.vtk.is_some() as u64);
         if let Some(v) = &self.vtk {
@@ -957,6 +1000,13 @@ impl Plant {
         w.vec3(&o.contact_torque_true);
         w.f64(o.winch_tension);
         o.contact.write_state(w);
+        // The origin of the reused Newton matrix (rebuilt on restore, bit for bit).
+        w.u64(self.jacobian.is_some() as u64);
+        if let Some(j) = &self.jacobian {
+            write_dynamic(&j.origin.state, w);
+            w.f64(j.origin.h);
+            w.f64s(&j.origin.u);
+        }
     }
 
     /// Restores a state written by [`Self::write_state`] by a plant of the same parameters.
@@ -976,20 +1026,8 @@ impl Plant {
                 self.mesh.dof_count()
             ));
         }
-        let t = r.f64("time")?;
-        let x = r.f64s("net coordinates", dofs)?;
-        let v = r.f64s("net velocities", dofs)?;
-        if x.len() != dofs || v.len() != dofs {
-            return Err("FMU state: net vectors of the wrong length".into());
-        }
-        let sc = BodyState::read_state(&mut r, "spacecraft")?;
-        let target = BodyState::read_state(&mut r, "target")?;
-        let force = r.vec3("force")?;
-        let torque = r.vec3("torque")?;
-        let contact_v0 = r.f64s("contact memory", self.contact.point_count())?;
-        if contact_v0.len() != self.contact.point_count() {
-            return Err("FMU state: contact memory of the wrong length".into());
-        }
+        let points = self.contact.point_count();
+        let state = read_dynamic(&mut r, dofs, points)?;
         let mut estimator = self.estimator.clone();
         estimator.read_state(&mut r)?;
         let has_vtk = r.u64("vtk flag")? != 0;
@@ -999,13 +1037,14 @@ impl Plant {
             (None, false) => {}
             _ => return Err("FMU state: VTK output setting differs from this plant's".into()),
         }
-        let mut stats = SolverStats::default();
-        stats.steps = r.u64("stats")?;
-        stats.newton_iterations = r.u64("stats")?;
-        stats.factorisations = r.u64("stats")?;
-        stats.retries = r.u64("stats")?;
-        stats.last_iterations = r.u64("stats")?;
-        stats.last_residual = r.f64("stats")?;
+        let stats = SolverStats {
+            steps: r.u64("stats")?,
+            newton_iterations: r.u64("stats")?,
+            factorisations: r.u64("stats")?,
+            retries: r.u64("stats")?,
+            last_iterations: r.u64("stats")?,
+            last_residual: r.f64("stats")?,
+        };
         let outputs = StepOutputs {
             net_force_on_sc: r.vec3("outputs")?,
             net_torque_on_sc: r.vec3("outputs")?,
@@ -1013,25 +1052,80 @@ impl Plant {
             winch_tension: r.f64("outputs")?,
             contact: ContactSummary::read_state(&mut r)?,
         };
+        let jacobian = if r.u64("newton matrix flag")? != 0 {
+            let origin_state = read_dynamic(&mut r, dofs, points)?;
+            let h = r.f64("newton matrix step")?;
+            let n = self.unknowns();
+            let u = r.f64s("newton matrix unknowns", n)?;
+            if u.len() != n || !(h > 0.0) {
+                return Err("FMU state: newton matrix origin of the wrong size".into());
+            }
+            let mut trip = Vec::new();
+            self.evaluate(&origin_state, h, &u, Some(&mut trip));
+            let factor = Arc::new(Factorised::new(n, &trip, &self.symbolic)?);
+            Some(Jacobian {
+                factor,
+                origin: JacobianOrigin {
+                    state: origin_state,
+                    h,
+                    u,
+                },
+            })
+        } else {
+            None
+        };
         if r.remaining() != 0 {
             return Err(format!("FMU state: {} trailing bytes", r.remaining()));
         }
-        self.state = PlantState {
-            t,
-            x,
-            v,
-            sc,
-            target,
-            force,
-            torque,
-            contact_v0,
-        };
+        self.state = state;
         self.estimator = estimator;
         self.vtk = vtk;
         self.stats = stats;
         self.outputs = outputs;
+        self.jacobian = jacobian;
         Ok(())
     }
+}
+
+fn write_dynamic(s: &PlantState, w: &mut StateWriter) {
+    w.f64(s.t);
+    w.f64s(&s.x);
+    w.f64s(&s.v);
+    s.sc.write_state(w);
+    s.target.write_state(w);
+    w.vec3(&s.force);
+    w.vec3(&s.torque);
+    w.f64s(&s.contact_v0);
+}
+
+fn read_dynamic(r: &mut StateReader, dofs: usize, points: usize) -> Result<PlantState, String> {
+    let t = r.f64("time")?;
+    let x = r.f64s("net coordinates", dofs)?;
+    let v = r.f64s("net velocities", dofs)?;
+    if x.len() != dofs || v.len() != dofs {
+        return Err("FMU state: net vectors of the wrong length".into());
+    }
+    let sc = BodyState::read_state(r, "spacecraft")?;
+    let target = BodyState::read_state(r, "target")?;
+    let force = r.vec3("force")?;
+    let torque = r.vec3("torque")?;
+    let contact_v0 = r.f64s("contact memory", points)?;
+    if contact_v0.len() != points {
+        return Err("FMU state: contact memory of the wrong length".into());
+    }
+    if !(t.is_finite() && x.iter().chain(&v).all(|z| z.is_finite())) {
+        return Err("FMU state: non-finite time or net coordinates".into());
+    }
+    Ok(PlantState {
+        t,
+        x,
+        v,
+        sc,
+        target,
+        force,
+        torque,
+        contact_v0,
+    })
 }
 
 /// Version of the byte layout of [`Plant::write_state`].

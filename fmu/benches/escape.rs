@@ -1,0 +1,80 @@
+//! Bench binary: wall time and real-time factor of the 20 s escape scenario (system.md) on the
+//! 2 m, 1 m and 0.5 m meshes, with a PD loop on the spacecraft (the same as the escape test).
+//! `cargo bench -p netpocket --bench escape [-- 2 1 0.5]` (element sizes in m; default 2 1).
+
+use std::time::Instant;
+
+use nalgebra::Vector3;
+use netpocket::capture::params::{NetParams, PlantParams};
+use netpocket::plant::Plant;
+
+fn pd(plant: &Plant) -> (Vector3<f64>, Vector3<f64>) {
+    let s = plant.state();
+    let p = &plant.params;
+    let m = p.spacecraft.mass + p.target.mass;
+    let (wn, zeta) = (0.5, 0.9);
+    let tow = p.sequence.tow_reference(s.t);
+    let r_ref = Vector3::new(0.0, tow.value, 0.0);
+    let v_ref = Vector3::new(0.0, tow.rate, 0.0);
+    let force = m
+        * (Vector3::new(0.0, tow.accel, 0.0)
+            - wn * wn * (s.sc.r - r_ref)
+            - 2.0 * zeta * wn * (s.sc.v - v_ref));
+    let q = s.sc.q.quaternion();
+    let qv = q.vector() * q.w.signum();
+    let j = Vector3::from(p.spacecraft.inertia);
+    (
+        force,
+        -j.component_mul(&(wn * wn * 2.0 * qv + 2.0 * zeta * wn * s.sc.w)),
+    )
+}
+
+fn main() {
+    let sizes: Vec<f64> = std::env::args()
+        .skip(1)
+        .filter_map(|a| a.parse().ok())
+        .collect();
+    let sizes = if sizes.is_empty() {
+        vec![2.0, 1.0]
+    } else {
+        sizes
+    };
+    let t_end = 20.0;
+    let dt = 0.05;
+    for size in sizes {
+        let params = PlantParams {
+            net: NetParams::with_element_size(size),
+            ..PlantParams::default()
+        };
+        let mut plant = match Plant::new(params) {
+            Ok(p) => p,
+            Err(e) => {
+                println!("mesh {size} m: refused: {e}");
+                continue;
+            }
+        };
+        let clock = Instant::now();
+        let n = (t_end / dt) as usize;
+        let mut failed = None;
+        for k in 1..=n {
+            let (f, tq) = pd(&plant);
+            plant.set_inputs(f, tq).expect("finite PD inputs");
+            if let Err(e) = plant.step_to(k as f64 * dt) {
+                failed = Some(e);
+                break;
+            }
+        }
+        let wall = clock.elapsed().as_secs_f64();
+        let st = plant.stats();
+        println!(
+            "escape 20 s, mesh {size} m ({} net DOF): wall {wall:.1} s, real-time factor {:.3} (sim/wall), steps {}, newton {}, LU {}, retries {}{}",
+            plant.mesh().dof_count(),
+            plant.time() / wall,
+            st.steps,
+            st.newton_iterations,
+            st.factorisations,
+            st.retries,
+            failed.map(|e| format!(", STOPPED at {:.2} s: {e}", plant.time())).unwrap_or_default()
+        );
+    }
+}
