@@ -1,0 +1,133 @@
+//! The 20 s escape scenario on the coarse 2 m mesh (system.md): the target drifts out along -y
+//! at 5 mm/s, the rods close the mouth around it in 10 s, then the spacecraft tows it +1 m
+//! along y. A PD loop on the spacecraft, written here, holds the attitude and tracks the tow
+//! reference. Also: FMU state saved mid-capture resumes bit-identically.
+
+use nalgebra::{UnitQuaternion, Vector3};
+use netpocket::capture::params::{NetParams, PlantParams};
+use netpocket::capture::state_bytes::StateWriter;
+use netpocket::plant::Plant;
+
+fn coarse() -> PlantParams {
+    PlantParams {
+        net: NetParams::with_element_size(2.0),
+        ..PlantParams::default()
+    }
+}
+
+/// PD on position (towards the tow reference) and attitude (towards identity).
+fn pd(plant: &Plant) -> (Vector3<f64>, Vector3<f64>) {
+    let s = plant.state();
+    let p = &plant.params;
+    let m = p.spacecraft.mass + p.target.mass;
+    let (wn, zeta) = (0.5, 0.9);
+    let tow = p.sequence.tow_reference(s.t);
+    let r_ref = Vector3::new(0.0, tow.value, 0.0);
+    let v_ref = Vector3::new(0.0, tow.rate, 0.0);
+    let a_ref = Vector3::new(0.0, tow.accel, 0.0);
+    let force = m * (a_ref - wn * wn * (s.sc.r - r_ref) - 2.0 * zeta * wn * (s.sc.v - v_ref));
+    let q: UnitQuaternion<f64> = s.sc.q;
+    let qv = q.quaternion().vector() * q.quaternion().w.signum();
+    let j = Vector3::from(p.spacecraft.inertia);
+    let torque = -j.component_mul(&(wn * wn * 2.0 * qv + 2.0 * zeta * wn * s.sc.w));
+    (force, torque)
+}
+
+fn run(plant: &mut Plant, t_end: f64, dt: f64, mut each: impl FnMut(&Plant)) {
+    let n = ((t_end - plant.time()) / dt).round() as usize;
+    let t0 = plant.time();
+    for k in 1..=n {
+        let (f, tq) = pd(plant);
+        plant.set_inputs(f, tq).unwrap();
+        plant.step_to(t0 + k as f64 * dt).unwrap();
+        each(plant);
+    }
+}
+
+#[test]
+#[ignore = "does not pass yet: Newton stalls between 6 and 7 s (before the first net-target contact) and the run falls to tiny retried steps; see the issue 6 report"]
+fn escape_target_is_captured_enclosed_and_towed() {
+    let mut plant = Plant::new(coarse()).unwrap();
+    let mut first_contact = None;
+    let mut max_points = 0;
+    let mut target_y_at_tow = 0.0;
+    let mut sc_y_at_tow = 0.0;
+    let clock = std::time::Instant::now();
+    run(&mut plant, 20.0, 0.05, |p| {
+        let c = &p.outputs().contact;
+        if c.points > 0 && first_contact.is_none() {
+            first_contact = Some(p.time());
+        }
+        max_points = max_points.max(c.points);
+        if (p.time() - 10.0).abs() < 1e-9 {
+            target_y_at_tow = p.state().target.r.y;
+            sc_y_at_tow = p.state().sc.r.y;
+        }
+        if (p.time() * 20.0).round() as i64 % 20 == 0 {
+            eprintln!(
+                "t {:5.2} target {:?} sc {:?} contact {} pts {:.1} N pen {:.4} wall {:?} {:?}",
+                p.time(),
+                p.state().target.r.as_slice(),
+                p.state().sc.r.as_slice(),
+                c.points,
+                c.force.norm(),
+                c.max_penetration,
+                clock.elapsed(),
+                p.stats()
+            );
+        }
+    });
+    let s = plant.state();
+    let t_contact = first_contact.expect("the net touches the target during the capture");
+    assert!(t_contact < 10.0, "first contact at {t_contact} s");
+    // Enclosed: in the spacecraft frame the target centre lies on the axis side of every closed
+    // rod and between the root ring and the rod tips.
+    let rel = s.sc.q.inverse_transform_vector(&(s.target.r - s.sc.r));
+    let radial = (rel.x * rel.x + rel.z * rel.z).sqrt();
+    let g = &plant.params.rods;
+    let tip = g.rod_point(0, g.rod_length, 20.0).position;
+    assert!(
+        rel.y < -g.y_root && rel.y > tip.y,
+        "target at y {} in the body frame",
+        rel.y
+    );
+    let cone_radius =
+        g.circumradius() + (rel.y + g.y_root) / (tip.y + g.y_root) * (0.6 - g.circumradius());
+    assert!(
+        radial < cone_radius,
+        "target {radial} m off axis, the closed rods at {cone_radius} m"
+    );
+    // Towed: during the tow the target moves along +y with the spacecraft.
+    let dy_t = s.target.r.y - target_y_at_tow;
+    let dy_sc = s.sc.r.y - sc_y_at_tow;
+    eprintln!("tow: spacecraft {dy_sc:.3} m, target {dy_t:.3} m; first contact {t_contact:.2} s");
+    assert!(dy_sc > 0.8, "spacecraft towed {dy_sc} m");
+    assert!(
+        dy_t > 0.5 * dy_sc,
+        "target moved {dy_t} m while the spacecraft moved {dy_sc} m"
+    );
+}
+
+#[test]
+fn state_saved_mid_capture_resumes_bit_identically() {
+    let mut a = Plant::new(PlantParams {
+        target: netpocket::capture::params::TargetParams {
+            r0: [0.0, -7.0, 0.0],
+            ..Default::default()
+        },
+        ..coarse()
+    })
+    .unwrap();
+    run(&mut a, 1.0, 0.1, |_| {});
+    let mut w = StateWriter::default();
+    a.write_state(&mut w);
+    let mut b = Plant::new(a.params.clone()).unwrap();
+    b.read_state(&mut w.bytes.clone()).unwrap();
+    run(&mut a, 1.5, 0.1, |_| {});
+    run(&mut b, 1.5, 0.1, |_| {});
+    assert_eq!(a.state(), b.state());
+    assert_eq!(a.outputs(), b.outputs());
+    assert_eq!(a.torque_estimate(), b.torque_estimate());
+    let bad = b.read_state(&w.bytes[..w.bytes.len() / 2]);
+    assert!(bad.is_err());
+}
