@@ -939,7 +939,7 @@ impl Plant {
         let tr = jt * (tg1.w - s0.target.w) + h * wtt.cross(&(jt * wtt)) - h * target_torque_body;
         res[itg..itg + 3].copy_from_slice(tl.as_slice());
         res[itg + 3..itg + 6].copy_from_slice(tr.as_slice());
-        if let Some(trip) = jac.as_deref_mut() {
+        if let Some(trip) = jac {
             for i in 0..3 {
                 trip.push((isc + i, isc + i, m));
                 trip.push((itg + i, itg + i, mt));
@@ -1057,7 +1057,7 @@ impl Plant {
             let h = r.f64("newton matrix step")?;
             let n = self.unknowns();
             let u = r.f64s("newton matrix unknowns", n)?;
-            if u.len() != n || !(h > 0.0) {
+            if u.len() != n || h.is_nan() || h <= 0.0 {
                 return Err("FMU state: newton matrix origin of the wrong size".into());
             }
             let mut trip = Vec::new();

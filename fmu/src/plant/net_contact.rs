@@ -20,6 +20,9 @@ use crate::contact::shape::TargetShape as ContactShape;
 use super::body::{skew, BodyState};
 use super::{push_block, SlotMap};
 
+/// Matrix entries (row, col, value), duplicates summed.
+pub type Triplets = Vec<(usize, usize, f64)>;
+
 /// Penetration beyond which a step is refused as tunnelling (m).
 pub const PENETRATION_LIMIT: f64 = 0.1;
 
@@ -163,7 +166,7 @@ impl ContactModel {
         h: f64,
         theta: f64,
         itg: usize,
-        mut jac: Option<(&[SlotMap], &mut Vec<(usize, usize, f64)>)>,
+        mut jac: Option<(&[SlotMap], &mut Triplets)>,
         add_net: &mut dyn FnMut(usize, Vector3<f64>),
         target_force: &mut Vector3<f64>,
         target_torque: &mut Vector3<f64>,
