@@ -1149,3 +1149,61 @@ fn push_block(trip: &mut Vec<(usize, usize, f64)>, a: &SlotMap, b: &SlotMap, blk
         }
     }
 }
+
+impl Plant {
+    /// Sets an initial motion other than rest at the origin (the FMU parameters `sc.q0`,
+    /// `sc.r0`, `sc.v0`, `sc.w0`, `target.q0`), at t = 0 before the first step: the spacecraft,
+    /// with its rods and the net hung from them moved as one rigid body, at attitude `sc_q`
+    /// (body to inertial), position `sc_r` (m, inertial), velocity `sc_v` (m/s, inertial) and
+    /// body rate `sc_w` (rad/s); the target turned to `target_q`. With `R` the rotation of
+    /// `sc_q` and `w_I = R sc_w`, a net coordinate `x_B` of the open-pocket reference (body
+    /// frame) becomes `sc_r + R x_B` (node positions) or `R x_B` (slopes), with the rate
+    /// `sc_v + w_I x (R x_B)` or `w_I x (R x_B)`: the rigid motion the root ring and the (still
+    /// open, at rest) rods impose on their slave slots. The VTK frame of t = 0 is rewritten.
+    pub fn set_initial_motion(
+        &mut self,
+        sc_q: nalgebra::UnitQuaternion<f64>,
+        sc_r: Vector3<f64>,
+        sc_v: Vector3<f64>,
+        sc_w: Vector3<f64>,
+        target_q: nalgebra::UnitQuaternion<f64>,
+    ) -> Result<(), PlantError> {
+        if self.state.t != 0.0 || self.stats.steps != 0 {
+            return Err(param_err(
+                "sc.q0",
+                "the initial motion can only be set at t = 0, before the first step",
+            ));
+        }
+        let rot = sc_q.to_rotation_matrix().into_inner();
+        let w_inertial = rot * sc_w;
+        let s = &mut self.state;
+        for node in 0..self.mesh.node_count() {
+            for part in 0..3 {
+                let k = 9 * node + 3 * part;
+                let body = Vector3::new(s.x[k], s.x[k + 1], s.x[k + 2]);
+                let arm = rot * body;
+                let (x, v) = if part == 0 {
+                    (sc_r + arm, sc_v + w_inertial.cross(&arm))
+                } else {
+                    (arm, w_inertial.cross(&arm))
+                };
+                s.x[k..k + 3].copy_from_slice(x.as_slice());
+                s.v[k..k + 3].copy_from_slice(v.as_slice());
+            }
+        }
+        s.sc.q = sc_q;
+        s.sc.r = sc_r;
+        s.sc.v = sc_v;
+        s.sc.w = sc_w;
+        s.target.q = target_q;
+        self.jacobian = None;
+        if self.vtk.is_some() {
+            self.vtk = Some(
+                VtkWriter::new(&self.params.vtk.dir, self.params.vtk.interval)
+                    .map_err(|e| param_err("vtk_dir", e))?,
+            );
+            self.write_vtk()?;
+        }
+        Ok(())
+    }
+}
