@@ -1,227 +1,597 @@
-//! FMI binding of the NetPocket plant (placeholder behind the final variable names of
-//! `system.md`): the spacecraft rigid body alone, integrated with RK4 at the internal step
-//! `h`, sub-stepping exactly to each communication point (the last sub-step shortened).
+//! FMI 2.0 co-simulation binding of the NetPocket plant, thin: it declares the variables of
+//! `system.md` ("The two FMUs", NetPocket) and every field of [`PlantParams`], and maps them
+//! onto [`Plant`]. No physics lives here.
 //!
-//! Equations (body rates `w`, Hamilton scalar-first `q` body->inertial, principal inertia
-//! `J = diag(J1, J2, J3)`):
-//! - Euler: `J w' = tau - w x (J w)` (torque in the body frame, N m);
-//! - kinematics: `q' = 1/2 q (x) [0, w]`;
-//! - translation: `r' = v`, `m v' = F` (force in the inertial frame, N).
-//!
-//! `q` is renormalised after every RK4 sub-step.
+//! - Inputs `torque[1..3]` (N m, body) and `force[1..3]` (N, inertial), held over a step and
+//!   checked for finiteness at the step ([`Plant::set_inputs`]).
+//! - Outputs: the spacecraft and target states, contact, the torque estimate (and its true
+//!   value), the net's load on the spacecraft, `phase`, energies, total momentum, solver
+//!   statistics and the rod angle ([`REAL_OUTPUTS`], [`INTEGER_OUTPUTS`]).
+//! - Parameters: [`REAL_PARAMETERS`], [`INTEGER_PARAMETERS`], `winch.enabled` (Boolean) and
+//!   `vtk_dir` (String), named as [`PlantParams::validate`] names them, so a refusal at
+//!   `fmi2ExitInitializationMode` names the FMU variable. The initial spacecraft motion
+//!   (`sc.q0`, `sc.r0`, `sc.v0`, `sc.w0`) and `target.q0` go to [`Plant::set_initial_motion`].
+//!   Tunable (settable between steps): the solver's step, tolerance, iteration and halving
+//!   limits, `net.rayleigh_beta` and the sequence timing, all read by the plant at each step;
+//!   everything structural (mesh, shapes, materials, masses) is fixed.
+//! - `fmi2DoStep(t, h)` is [`Plant::step_to`]`(t + h)`; a [`PlantError::Discard`] is
+//!   `fmi2Discard` with the plant's last good time. FMU state: `Clone`, and for serialisation
+//!   the parameters followed by the plant's own bytes ([`Plant::write_state`]).
 
+use std::cell::{Cell, OnceCell};
 use std::sync::OnceLock;
 
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use netpocket_fmi::{
     InstantiateContext, Model, ModelDescription, ScalarVariable, StateError, StateReader,
-    StateWriter, StepOutcome,
+    StateWriter, StepOutcome, Unit,
 };
 
-/// Value references: inputs 0..5, outputs 10..22, parameters 100..113.
+use crate::capture::params::{
+    ContactDampingModel, ParamError, PlantParams, TargetShape, VtkParams,
+};
+use crate::capture::state_bytes;
+use crate::plant::{Energies, Plant, PlantError};
+
+/// Value references (per base type).
 pub mod vr {
-    /// `torque[1..3]`, N m, body frame.
+    /// Real `torque[1..3]`, N m, body frame.
     pub const TORQUE: u32 = 0;
-    /// `force[1..3]`, N, inertial frame.
+    /// Real `force[1..3]`, N, inertial frame.
     pub const FORCE: u32 = 3;
-    /// `sc.q[1..4]`.
-    pub const Q: u32 = 10;
-    /// `sc.w[1..3]`, rad/s.
-    pub const W: u32 = 14;
-    /// `sc.r[1..3]`, m.
-    pub const R: u32 = 17;
-    /// `sc.v[1..3]`, m/s.
-    pub const V: u32 = 20;
-    /// `sc.mass`, kg.
-    pub const MASS: u32 = 100;
-    /// `sc.inertia[1..3]`, kg m2.
-    pub const INERTIA: u32 = 101;
-    /// `sc.r0[1..3]`, m.
-    pub const R0: u32 = 104;
-    /// `sc.v0[1..3]`, m/s.
-    pub const V0: u32 = 107;
-    /// `sc.w0[1..3]`, rad/s.
-    pub const W0: u32 = 110;
-    /// `h`, s.
-    pub const H: u32 = 113;
+    /// Real outputs: `OUTPUTS + k` is the k-th component of [`super::REAL_OUTPUTS`] in order
+    /// (`sc.q[1..4]` = 10..13, `sc.w` 14..16, `sc.r` 17..19, `sc.v` 20..22, as before).
+    pub const OUTPUTS: u32 = 10;
+    /// Real parameters: `PARAMETERS + k` is the k-th component of [`super::REAL_PARAMETERS`].
+    pub const PARAMETERS: u32 = 200;
+    /// Integer outputs: `INTEGER_OUTPUTS + k` is [`super::INTEGER_OUTPUTS`]`[k]`.
+    pub const INTEGER_OUTPUTS: u32 = 0;
+    /// Integer parameters: `INTEGER_PARAMETERS + k` is [`super::INTEGER_PARAMETERS`]`[k]`.
+    pub const INTEGER_PARAMETERS: u32 = 100;
+    /// Boolean `winch.enabled`.
+    pub const WINCH_ENABLED: u32 = 0;
+    /// String `vtk_dir`.
+    pub const VTK_DIR: u32 = 0;
 }
 
-/// Rigid-body state: attitude, body rates, position, velocity.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BodyState {
-    /// Hamilton quaternion, scalar first, body -> inertial.
-    pub q: [f64; 4],
-    /// Body rates, rad/s.
-    pub w: [f64; 3],
-    /// Position of the centre of mass, m, inertial.
-    pub r: [f64; 3],
-    /// Velocity, m/s, inertial.
-    pub v: [f64; 3],
-}
+/// Accepted deviation of |q| from 1 for `sc.q0` and `target.q0` (then normalised).
+pub const QUATERNION_NORM_TOLERANCE: f64 = 1e-3;
 
-/// Parameters of the rigid body.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BodyParams {
-    /// Mass, kg.
-    pub mass: f64,
-    /// Principal inertia, kg m2.
-    pub inertia: [f64; 3],
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-/// Time derivative of the state under body torque `tau` and inertial force `f`.
-pub fn derivative(p: &BodyParams, s: &BodyState, tau: [f64; 3], f: [f64; 3]) -> BodyState {
-    let jw = [
-        p.inertia[0] * s.w[0],
-        p.inertia[1] * s.w[1],
-        p.inertia[2] * s.w[2],
-    ];
-    let g = cross(s.w, jw);
-    let wd = [0, 1, 2].map(|i| (tau[i] - g[i]) / p.inertia[i]);
-    let [q0, q1, q2, q3] = s.q;
-    let [wx, wy, wz] = s.w;
-    let qd = [
-        0.5 * (-q1 * wx - q2 * wy - q3 * wz),
-        0.5 * (q0 * wx + q2 * wz - q3 * wy),
-        0.5 * (q0 * wy + q3 * wx - q1 * wz),
-        0.5 * (q0 * wz + q1 * wy - q2 * wx),
-    ];
-    BodyState {
-        q: qd,
-        w: wd,
-        r: s.v,
-        v: f.map(|x| x / p.mass),
-    }
-}
-
-fn axpy(s: &BodyState, a: f64, d: &BodyState) -> BodyState {
-    BodyState {
-        q: [0, 1, 2, 3].map(|i| s.q[i] + a * d.q[i]),
-        w: [0, 1, 2].map(|i| s.w[i] + a * d.w[i]),
-        r: [0, 1, 2].map(|i| s.r[i] + a * d.r[i]),
-        v: [0, 1, 2].map(|i| s.v[i] + a * d.v[i]),
-    }
-}
-
-/// One classical RK4 step of length `dt` (s) with constant inputs, then `q` renormalised.
-pub fn rk4_step(p: &BodyParams, s: &BodyState, tau: [f64; 3], f: [f64; 3], dt: f64) -> BodyState {
-    let k1 = derivative(p, s, tau, f);
-    let k2 = derivative(p, &axpy(s, dt / 2.0, &k1), tau, f);
-    let k3 = derivative(p, &axpy(s, dt / 2.0, &k2), tau, f);
-    let k4 = derivative(p, &axpy(s, dt, &k3), tau, f);
-    let mut n = *s;
-    for (k, c) in [(k1, 1.0), (k2, 2.0), (k3, 2.0), (k4, 1.0)] {
-        n = axpy(&n, c * dt / 6.0, &k);
-    }
-    let norm = n.q.iter().map(|x| x * x).sum::<f64>().sqrt();
-    n.q = n.q.map(|x| x / norm);
-    n
-}
-
-/// The NetPocket FMU model (placeholder: the spacecraft rigid body).
+/// Everything the FMU's parameters set: the plant's parameters plus what the binding composes
+/// (the target shape from its Integer kind and dimensions, the initial motion).
 #[derive(Debug, Clone, PartialEq)]
-pub struct NetPocket {
-    params: BodyParams,
-    r0: [f64; 3],
-    v0: [f64; 3],
-    w0: [f64; 3],
-    h: f64,
-    torque: [f64; 3],
-    force: [f64; 3],
-    state: BodyState,
-    initialised: bool,
+pub struct Settings {
+    /// The plant parameters (the target shape is composed from the fields below at build).
+    pub plant: PlantParams,
+    /// `target.shape`: 0 sphere, 1 box, 2 cylinder.
+    pub target_shape: i32,
+    /// `target.radius` (m): sphere and cylinder radius.
+    pub target_radius: f64,
+    /// `target.half_extents[1..3]` (m): box half-extents along the target body axes.
+    pub target_half_extents: [f64; 3],
+    /// `target.half_height` (m): cylinder half-height along the target body y axis.
+    pub target_half_height: f64,
+    /// `sc.q0[1..4]`: initial spacecraft attitude (Hamilton, scalar first, body to inertial).
+    pub sc_q0: [f64; 4],
+    /// `sc.r0[1..3]` (m, inertial).
+    pub sc_r0: [f64; 3],
+    /// `sc.v0[1..3]` (m/s, inertial).
+    pub sc_v0: [f64; 3],
+    /// `sc.w0[1..3]` (rad/s, body).
+    pub sc_w0: [f64; 3],
+    /// `target.q0[1..4]`: initial target attitude (Hamilton, scalar first, body to inertial).
+    pub target_q0: [f64; 4],
 }
 
-fn arr(name: &str, n: usize) -> impl Iterator<Item = (usize, String)> + '_ {
-    (1..=n).map(move |i| (i - 1, format!("{name}[{i}]")))
+impl Default for Settings {
+    fn default() -> Self {
+        // VtkParams' interval is 0 (no output); 0.1 s makes `vtk_dir` alone enough.
+        let plant = PlantParams {
+            vtk: VtkParams {
+                dir: String::new(),
+                interval: 0.1,
+            },
+            ..PlantParams::default()
+        };
+        let radius = match plant.target.shape {
+            TargetShape::Sphere { radius } => radius,
+            _ => 2.0,
+        };
+        Self {
+            plant,
+            target_shape: 0,
+            target_radius: radius,
+            target_half_extents: [1.5; 3],
+            target_half_height: 1.5,
+            sc_q0: [1.0, 0.0, 0.0, 0.0],
+            sc_r0: [0.0; 3],
+            sc_v0: [0.0; 3],
+            sc_w0: [0.0; 3],
+            target_q0: [1.0, 0.0, 0.0, 0.0],
+        }
+    }
+}
+
+fn unit_quaternion(name: &str, q: &[f64; 4]) -> Result<UnitQuaternion<f64>, ParamError> {
+    for (i, x) in q.iter().enumerate() {
+        ParamError::finite(&format!("{name}[{}]", i + 1), *x)?;
+    }
+    let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if (n - 1.0).abs() > QUATERNION_NORM_TOLERANCE {
+        return Err(ParamError::new(
+            format!("{name}[1..4]"),
+            format!("quaternion norm {n} is not within {QUATERNION_NORM_TOLERANCE} of 1"),
+        ));
+    }
+    Ok(UnitQuaternion::from_quaternion(Quaternion::new(
+        q[0], q[1], q[2], q[3],
+    )))
+}
+
+fn finite_vector(name: &str, v: &[f64; 3]) -> Result<Vector3<f64>, ParamError> {
+    for (i, x) in v.iter().enumerate() {
+        ParamError::finite(&format!("{name}[{}]", i + 1), *x)?;
+    }
+    Ok(Vector3::from(*v))
+}
+
+/// The initial motion of [`Plant::set_initial_motion`].
+struct InitialMotion {
+    sc_q: UnitQuaternion<f64>,
+    sc_r: Vector3<f64>,
+    sc_v: Vector3<f64>,
+    sc_w: Vector3<f64>,
+    target_q: UnitQuaternion<f64>,
+}
+
+impl Settings {
+    /// The plant parameters with the target shape composed from `target.shape` and its
+    /// dimensions; an error naming `target.shape` if the kind is not 0, 1 or 2.
+    pub fn plant_params(&self) -> Result<PlantParams, ParamError> {
+        let mut p = self.plant.clone();
+        p.target.shape = match self.target_shape {
+            0 => TargetShape::Sphere {
+                radius: self.target_radius,
+            },
+            1 => TargetShape::Box {
+                half_extents: self.target_half_extents,
+            },
+            2 => TargetShape::Cylinder {
+                radius: self.target_radius,
+                half_height: self.target_half_height,
+            },
+            k => {
+                return Err(ParamError::new(
+                    "target.shape",
+                    format!("must be 0 (sphere), 1 (box) or 2 (cylinder), got {k}"),
+                ))
+            }
+        };
+        Ok(p)
+    }
+
+    fn initial_motion(&self) -> Result<Option<InitialMotion>, ParamError> {
+        let d = Settings::default();
+        let m = InitialMotion {
+            sc_q: unit_quaternion("sc.q0", &self.sc_q0)?,
+            sc_r: finite_vector("sc.r0", &self.sc_r0)?,
+            sc_v: finite_vector("sc.v0", &self.sc_v0)?,
+            sc_w: finite_vector("sc.w0", &self.sc_w0)?,
+            target_q: unit_quaternion("target.q0", &self.target_q0)?,
+        };
+        let at_rest = (
+            self.sc_q0,
+            self.sc_r0,
+            self.sc_v0,
+            self.sc_w0,
+            self.target_q0,
+        ) == (d.sc_q0, d.sc_r0, d.sc_v0, d.sc_w0, d.target_q0);
+        Ok((!at_rest).then_some(m))
+    }
+
+    /// Builds the plant at t = 0 (with `vtk` false, without ParaView output: a preview).
+    pub fn build_plant(&self, vtk: bool) -> Result<Plant, String> {
+        let mut p = self.plant_params().map_err(|e| e.to_string())?;
+        if !vtk {
+            p.vtk.dir.clear();
+        }
+        let motion = self.initial_motion().map_err(|e| e.to_string())?;
+        let mut plant = Plant::new(p).map_err(|e| e.to_string())?;
+        if let Some(m) = motion {
+            plant
+                .set_initial_motion(m.sc_q, m.sc_r, m.sc_v, m.sc_w, m.target_q)
+                .map_err(|e| e.to_string())?;
+        }
+        Ok(plant)
+    }
+}
+
+/// A Real parameter (scalar or vector): its FMU name, unit, bounds (infinite: none),
+/// variability and where it lives in [`Settings`].
+pub struct RealParameter {
+    /// FMU name (vectors get `[1..n]`).
+    pub name: &'static str,
+    /// Unit ("" dimensionless).
+    pub unit: &'static str,
+    /// Lower bound (inclusive; -inf: none). Strict bounds are checked by validation.
+    pub min: f64,
+    /// Upper bound (inclusive; +inf: none).
+    pub max: f64,
+    /// Settable between steps (the plant reads it at each step).
+    pub tunable: bool,
+    /// What it is.
+    pub description: &'static str,
+    /// The value(s).
+    pub get: fn(&Settings) -> &[f64],
+    /// The value(s), mutable.
+    pub get_mut: fn(&mut Settings) -> &mut [f64],
+}
+
+macro_rules! real {
+    ($name:literal, $unit:literal, $min:expr, $max:expr, $tunable:expr, $desc:literal, scalar $($f:ident).+) => {{
+        fn get(s: &Settings) -> &[f64] {
+            std::slice::from_ref(&s.$($f).+)
+        }
+        fn get_mut(s: &mut Settings) -> &mut [f64] {
+            std::slice::from_mut(&mut s.$($f).+)
+        }
+        RealParameter { name: $name, unit: $unit, min: $min, max: $max, tunable: $tunable, description: $desc, get, get_mut }
+    }};
+    ($name:literal, $unit:literal, $min:expr, $max:expr, $tunable:expr, $desc:literal, array $($f:ident).+) => {{
+        fn get(s: &Settings) -> &[f64] {
+            &s.$($f).+[..]
+        }
+        fn get_mut(s: &mut Settings) -> &mut [f64] {
+            &mut s.$($f).+[..]
+        }
+        RealParameter { name: $name, unit: $unit, min: $min, max: $max, tunable: $tunable, description: $desc, get, get_mut }
+    }};
+}
+
+const INF: f64 = f64::INFINITY;
+
+/// Every Real parameter, in value-reference order (defaults from [`PlantParams::default`]).
+pub static REAL_PARAMETERS: &[RealParameter] = &[
+    real!("sc.mass", "kg", 0.0, INF, false, "spacecraft mass (paper: 1210 kg)", scalar plant.spacecraft.mass),
+    real!("sc.inertia", "kg.m2", 0.0, INF, false, "spacecraft principal moments of inertia about its body axes (paper: 4282, 12736, 14498 kg m2)", array plant.spacecraft.inertia),
+    real!("sc.half_extents", "m", 0.0, INF, false, "half-extents of the box drawn for the spacecraft in the VTK output (visual only)", array plant.spacecraft.half_extents),
+    real!("sc.q0", "", -1.001, 1.001, false, "initial spacecraft attitude quaternion (Hamilton, scalar first, body to inertial; |q| within 1e-3 of 1, normalised); the rods and the net turn with it", array sc_q0),
+    real!("sc.r0", "m", -INF, INF, false, "initial spacecraft position, inertial; the rods and the net move with it", array sc_r0),
+    real!("sc.v0", "m/s", -INF, INF, false, "initial spacecraft velocity, inertial; the net moves rigidly with it", array sc_v0),
+    real!("sc.w0", "rad/s", -INF, INF, false, "initial spacecraft body rates; the net turns rigidly with it", array sc_w0),
+    real!("ring.side", "m", 0.0, INF, false, "side a of the regular octagonal root ring = width of one net module (5.78 m)", scalar plant.rods.ring_side),
+    real!("ring.y_root", "m", -INF, INF, false, "distance of the root ring plane from the spacecraft centre of mass along -y (the front face)", scalar plant.rods.y_root),
+    real!("rod.length", "m", 0.0, INF, false, "rod length L = depth of a net module (12 m)", scalar plant.rods.rod_length),
+    real!("rod.r_tip_closed", "m", 0.0, INF, false, "radius of the rod tips at full closure", scalar plant.rods.r_tip_closed),
+    real!("rod.t_close", "s", 0.0, INF, false, "closing duration t_close of the rods' quintic profile", scalar plant.rods.t_close),
+    real!("sequence.t_tow_start", "s", 0.0, INF, true, "start of the tow phase (phase = 1 from then on)", scalar plant.sequence.t_tow_start),
+    real!("sequence.tow_duration", "s", 0.0, INF, true, "duration of the tow reference manoeuvre", scalar plant.sequence.tow_duration),
+    real!("sequence.tow_distance", "m", -INF, INF, true, "displacement of the spacecraft reference along +y during the tow", scalar plant.sequence.tow_distance),
+    real!("net.thread_diameter", "m", 0.0, INF, false, "thread diameter d of the net", scalar plant.net.thread_diameter),
+    real!("net.mesh_spacing", "m", 0.0, INF, false, "spacing s between the threads of the net", scalar plant.net.mesh_spacing),
+    real!("net.youngs_modulus", "Pa", 0.0, INF, false, "Young's modulus E of the thread (Kevlar 49: 124 GPa)", scalar plant.net.youngs_modulus),
+    real!("net.density", "kg/m3", 0.0, INF, false, "density of the thread (Kevlar 49: 1440 kg/m3)", scalar plant.net.density),
+    real!("net.shear_fraction", "", 0.0, 1.0, false, "in-plane shear stiffness of the equivalent plate as a fraction of A11", scalar plant.net.shear_fraction),
+    real!("net.compression_fraction", "", 0.0, 1.0, false, "compressive stiffness as a fraction of the tensile one (regularisation of the tension-only threads)", scalar plant.net.compression_fraction),
+    real!("net.slack_band", "", 0.0, INF, false, "strain band over which the tension-only law switches smoothly (regularisation)", scalar plant.net.slack_band),
+    real!("net.rayleigh_beta", "s", 0.0, INF, true, "stiffness-proportional (Rayleigh beta) damping of the net", scalar plant.net.rayleigh_beta),
+    real!("contact.stiffness", "", 0.0, INF, false, "contact stiffness K_c per contact point, N/m^n (6e6: 1 kN at 3 mm)", scalar plant.contact.stiffness),
+    real!("contact.exponent", "", 1.0, 3.0, false, "contact force exponent n (1.5: Hertz)", scalar plant.contact.exponent),
+    real!("contact.restitution", "", 0.0, 1.0, false, "coefficient of restitution e, in (0, 1]", scalar plant.contact.restitution),
+    real!("contact.friction", "", 0.0, INF, false, "Coulomb friction coefficient mu", scalar plant.contact.friction),
+    real!("contact.stick_speed", "m/s", 0.0, INF, false, "friction regularisation (stick) speed v_s", scalar plant.contact.stick_speed),
+    real!("target.radius", "m", 0.0, INF, false, "target radius (sphere, cylinder); the default sphere is the hollow shell of 400 kg and 1210 kg m2", scalar target_radius),
+    real!("target.half_extents", "m", 0.0, INF, false, "target box half-extents along its body axes (target.shape = 1)", array target_half_extents),
+    real!("target.half_height", "m", 0.0, INF, false, "target cylinder half-height along its body y axis (target.shape = 2)", scalar target_half_height),
+    real!("target.mass", "kg", 0.0, INF, false, "target mass (paper: 400 kg)", scalar plant.target.mass),
+    real!("target.inertia", "kg.m2", 0.0, INF, false, "target principal moments of inertia about its body axes (paper: 1210 kg m2 each)", array plant.target.inertia),
+    real!("target.q0", "", -1.001, 1.001, false, "initial target attitude quaternion (Hamilton, scalar first, body to inertial; |q| within 1e-3 of 1, normalised)", array target_q0),
+    real!("target.r0", "m", -INF, INF, false, "initial position of the target centre, inertial", array plant.target.r0),
+    real!("target.v0", "m/s", -INF, INF, false, "initial target velocity, inertial (escape scenario: 0, -0.005, 0)", array plant.target.v0),
+    real!("target.w0", "rad/s", -INF, INF, false, "initial target body rates (spin scenario: 0, 2 deg/s, 0)", array plant.target.w0),
+    real!("winch.stiffness", "N/m", 0.0, INF, false, "axial stiffness of the winch closing line", scalar plant.winch.stiffness),
+    real!("winch.damping", "N.s/m", 0.0, INF, false, "axial damping of the winch closing line", scalar plant.winch.damping),
+    real!("winch.speed", "m/s", 0.0, INF, false, "winch reel-in speed (rate of shortening of the line's rest length)", scalar plant.winch.speed),
+    real!("winch.min_rest_length", "m", 0.0, INF, false, "shortest rest length the winches reach", scalar plant.winch.min_rest_length),
+    real!("torque_est.gain_error", "", -1.0, INF, false, "relative gain error g of contact.torque_est per body axis (> -1; 0.1 reads 10 % high)", array plant.torque_estimate.gain_error),
+    real!("torque_est.bias", "N.m", -INF, INF, false, "bias b of contact.torque_est per body axis", array plant.torque_estimate.bias),
+    real!("torque_est.noise_std", "N.m", 0.0, INF, false, "standard deviation of the white noise on contact.torque_est per body axis (one draw per internal step)", array plant.torque_estimate.noise_std),
+    real!("torque_est.delay", "s", 0.0, INF, false, "delay of contact.torque_est (sample and hold)", scalar plant.torque_estimate.delay),
+    real!("solver.step", "s", 0.0, 0.1, true, "internal step h of the coupled implicit integrator (the last one of a communication step is shortened to land on it)", scalar plant.solver.step),
+    real!("solver.rho_inf", "", 0.0, 1.0, false, "spectral radius at infinite frequency rho_inf of the theta-method (theta = 1 / (1 + rho_inf); 1 = midpoint rule)", scalar plant.solver.rho_inf),
+    real!("solver.newton_tol", "", 0.0, INF, true, "Newton tolerance on the scaled residual", scalar plant.solver.newton_tol),
+    real!("vtk_interval", "s", 0.0, INF, false, "interval between ParaView frames written to vtk_dir", scalar plant.vtk.interval),
+];
+
+/// An Integer parameter: name, bounds, variability, accessors.
+pub struct IntegerParameter {
+    /// FMU name.
+    pub name: &'static str,
+    /// Lower bound (inclusive).
+    pub min: i32,
+    /// Upper bound (inclusive).
+    pub max: i32,
+    /// Settable between steps.
+    pub tunable: bool,
+    /// What it is.
+    pub description: &'static str,
+    /// The value.
+    pub get: fn(&Settings) -> i32,
+    /// Sets the value (Err: the reason, without the name).
+    pub set: fn(&mut Settings, i32) -> Result<(), String>,
+}
+
+fn count(v: i32) -> Result<usize, String> {
+    usize::try_from(v).map_err(|_| format!("must be >= 0, got {v}"))
+}
+
+fn saturate(x: usize) -> i32 {
+    i32::try_from(x).unwrap_or(i32::MAX)
+}
+
+/// Every Integer parameter, in value-reference order.
+pub static INTEGER_PARAMETERS: &[IntegerParameter] = &[
+    IntegerParameter {
+        name: "net.n_around",
+        min: 1,
+        max: 200,
+        tunable: false,
+        description: "net elements around each module (between two rods): 3 for 2 m, 6 for 1 m elements",
+        get: |s| saturate(s.plant.net.n_around),
+        set: |s, v| {
+            s.plant.net.n_around = count(v)?;
+            Ok(())
+        },
+    },
+    IntegerParameter {
+        name: "net.n_along",
+        min: 1,
+        max: 400,
+        tunable: false,
+        description: "net elements along each module (hinge to mouth): 6 for 2 m, 12 for 1 m elements",
+        get: |s| saturate(s.plant.net.n_along),
+        set: |s, v| {
+            s.plant.net.n_along = count(v)?;
+            Ok(())
+        },
+    },
+    IntegerParameter {
+        name: "contact.damping_model",
+        min: 0,
+        max: 2,
+        tunable: false,
+        description: "contact damping law: 0 Lankarani-Nikravesh, 1 Flores, 2 Hunt-Crossley",
+        get: |s| s.plant.contact.damping_model as i32,
+        set: |s, v| {
+            s.plant.contact.damping_model =
+                ContactDampingModel::from_integer(v).map_err(|e| e.reason)?;
+            Ok(())
+        },
+    },
+    IntegerParameter {
+        name: "contact.samples_per_edge",
+        min: 1,
+        max: 16,
+        tunable: false,
+        description: "contact sample points per net element edge (m x m per element)",
+        get: |s| saturate(s.plant.contact.samples_per_edge),
+        set: |s, v| {
+            s.plant.contact.samples_per_edge = count(v)?;
+            Ok(())
+        },
+    },
+    IntegerParameter {
+        name: "target.shape",
+        min: 0,
+        max: 2,
+        tunable: false,
+        description: "target shape: 0 sphere (target.radius), 1 box (target.half_extents), 2 cylinder about its body y axis (target.radius, target.half_height)",
+        get: |s| s.target_shape,
+        set: |s, v| {
+            s.target_shape = v;
+            Ok(())
+        },
+    },
+    IntegerParameter {
+        name: "torque_est.seed",
+        min: 0,
+        max: i32::MAX,
+        tunable: false,
+        description: "seed of the noise generator of contact.torque_est (runs are reproducible)",
+        get: |s| i32::try_from(s.plant.torque_estimate.seed).unwrap_or(i32::MAX),
+        set: |s, v| {
+            s.plant.torque_estimate.seed = count(v)? as u64;
+            Ok(())
+        },
+    },
+    IntegerParameter {
+        name: "solver.max_newton_iter",
+        min: 1,
+        max: 100_000,
+        tunable: true,
+        description: "Newton iterations before an internal step counts as failed (and is retried halved)",
+        get: |s| saturate(s.plant.solver.max_newton_iter),
+        set: |s, v| {
+            s.plant.solver.max_newton_iter = count(v)?;
+            Ok(())
+        },
+    },
+    IntegerParameter {
+        name: "solver.max_step_halvings",
+        min: 0,
+        max: 30,
+        tunable: true,
+        description: "step halvings tried before a communication step is discarded (fmi2Discard)",
+        get: |s| saturate(s.plant.solver.max_step_halvings),
+        set: |s, v| {
+            s.plant.solver.max_step_halvings = count(v)?;
+            Ok(())
+        },
+    },
+];
+
+/// Energies and total momenta of one state, computed once per state on demand.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Derived {
+    energies: Energies,
+    linear: Vector3<f64>,
+    angular: Vector3<f64>,
+}
+
+impl Derived {
+    fn of(p: &Plant) -> Self {
+        Self {
+            energies: p.energies(),
+            linear: p.linear_momentum(),
+            angular: p.angular_momentum(),
+        }
+    }
+}
+
+/// A Real output (scalar or vector): name, unit, description and its value from the plant.
+pub struct RealOutput {
+    /// FMU name (vectors get `[1..n]`).
+    pub name: &'static str,
+    /// Number of components.
+    pub len: usize,
+    /// Unit ("" dimensionless).
+    pub unit: &'static str,
+    /// What it is.
+    pub description: &'static str,
+    value: fn(&Plant, &Derived, usize) -> f64,
+}
+
+/// Every Real output, in value-reference order from [`vr::OUTPUTS`].
+pub static REAL_OUTPUTS: &[RealOutput] = &[
+    RealOutput { name: "sc.q", len: 4, unit: "", description: "spacecraft attitude quaternion (Hamilton, scalar first, body to inertial)", value: |p, _, i| p.state().sc.q_scalar_first()[i] },
+    RealOutput { name: "sc.w", len: 3, unit: "rad/s", description: "spacecraft body rates", value: |p, _, i| p.state().sc.w[i] },
+    RealOutput { name: "sc.r", len: 3, unit: "m", description: "spacecraft centre of mass position, inertial", value: |p, _, i| p.state().sc.r[i] },
+    RealOutput { name: "sc.v", len: 3, unit: "m/s", description: "spacecraft velocity, inertial", value: |p, _, i| p.state().sc.v[i] },
+    RealOutput { name: "target.q", len: 4, unit: "", description: "target attitude quaternion (Hamilton, scalar first, body to inertial)", value: |p, _, i| p.state().target.q_scalar_first()[i] },
+    RealOutput { name: "target.w", len: 3, unit: "rad/s", description: "target body rates", value: |p, _, i| p.state().target.w[i] },
+    RealOutput { name: "target.r", len: 3, unit: "m", description: "target centre position, inertial", value: |p, _, i| p.state().target.r[i] },
+    RealOutput { name: "target.v", len: 3, unit: "m/s", description: "target velocity, inertial", value: |p, _, i| p.state().target.v[i] },
+    RealOutput { name: "contact.force", len: 3, unit: "N", description: "net contact force of the net on the target, inertial (last internal step)", value: |p, _, i| p.outputs().contact.force[i] },
+    RealOutput { name: "contact.force_norm", len: 1, unit: "N", description: "magnitude of contact.force", value: |p, _, _| p.outputs().contact.force.norm() },
+    RealOutput { name: "contact.max_penetration", len: 1, unit: "m", description: "largest penetration of a net sample point into the target (0 without contact)", value: |p, _, _| p.outputs().contact.max_penetration },
+    RealOutput { name: "contact.torque_est", len: 3, unit: "N.m", description: "model-based collision torque estimate sum (r_c - r_sc) x F_c about the spacecraft centre of mass, body frame, degraded by the torque_est.* error model (for the controller's feedforward)", value: |p, _, i| p.torque_estimate()[i] },
+    RealOutput { name: "contact.torque_true", len: 3, unit: "N.m", description: "contact.torque_est without the estimation error (for studies)", value: |p, _, i| p.outputs().contact_torque_true[i] },
+    RealOutput { name: "net.force_on_sc", len: 3, unit: "N", description: "force of the net and rods on the spacecraft, inertial (mean over the last internal step)", value: |p, _, i| p.outputs().net_force_on_sc[i] },
+    RealOutput { name: "net.torque_on_sc", len: 3, unit: "N.m", description: "torque of the net and rods on the spacecraft about its centre of mass, body frame (mean over the last internal step)", value: |p, _, i| p.outputs().net_torque_on_sc[i] },
+    RealOutput { name: "energy.kinetic", len: 1, unit: "J", description: "kinetic energy of spacecraft, target and net", value: |_, d, _| d.energies.spacecraft_kinetic + d.energies.target_kinetic + d.energies.net_kinetic },
+    RealOutput { name: "energy.strain", len: 1, unit: "J", description: "strain energy of the net", value: |_, d, _| d.energies.net_strain },
+    RealOutput { name: "energy.total", len: 1, unit: "J", description: "energy.kinetic + energy.strain", value: |_, d, _| d.energies.total() },
+    RealOutput { name: "momentum.linear", len: 3, unit: "N.s", description: "total linear momentum of spacecraft, target and net, inertial: changes only by the integral of force[]", value: |_, d, i| d.linear[i] },
+    RealOutput { name: "momentum.angular", len: 3, unit: "N.m.s", description: "total angular momentum of spacecraft, target and net about the inertial origin, inertial", value: |_, d, i| d.angular[i] },
+    RealOutput { name: "rods.angle", len: 1, unit: "rad", description: "rod fold angle theta(t) (0 open, theta_close at full closure)", value: |p, _, _| p.params.rods.rod_angle(p.time()).value },
+    RealOutput { name: "winch.tension", len: 1, unit: "N", description: "tension of the winch closing line (0 when winch.enabled is false)", value: |p, _, _| p.outputs().winch_tension },
+    RealOutput { name: "solver.last_residual", len: 1, unit: "N.s", description: "Newton residual norm at the end of the last internal step", value: |p, _, _| p.stats().last_residual },
+];
+
+/// An Integer output.
+pub struct IntegerOutput {
+    /// FMU name.
+    pub name: &'static str,
+    /// What it is.
+    pub description: &'static str,
+    value: fn(&Plant) -> i32,
+}
+
+fn saturate64(x: u64) -> i32 {
+    i32::try_from(x).unwrap_or(i32::MAX)
+}
+
+/// Every Integer output, in value-reference order from [`vr::INTEGER_OUTPUTS`].
+pub static INTEGER_OUTPUTS: &[IntegerOutput] = &[
+    IntegerOutput {
+        name: "contact.points",
+        description: "net sample points in contact with the target",
+        value: |p| saturate(p.outputs().contact.points),
+    },
+    IntegerOutput {
+        name: "phase",
+        description: "phase of the sequence: 0 capture, 1 tow",
+        value: |p| p.phase().as_integer(),
+    },
+    IntegerOutput {
+        name: "solver.newton_iterations",
+        description: "Newton iterations since t = 0 (cumulative)",
+        value: |p| saturate64(p.stats().newton_iterations),
+    },
+    IntegerOutput {
+        name: "solver.factorizations",
+        description: "LU factorisations of the Newton matrix since t = 0 (cumulative)",
+        value: |p| saturate64(p.stats().factorisations),
+    },
+    IntegerOutput {
+        name: "solver.step_retries",
+        description: "failed internal steps retried with a halved step since t = 0 (cumulative)",
+        value: |p| saturate64(p.stats().retries),
+    },
+    IntegerOutput {
+        name: "solver.steps",
+        description: "internal steps completed since t = 0 (cumulative)",
+        value: |p| saturate64(p.stats().steps),
+    },
+];
+
+fn components(name: &str, n: usize) -> Vec<String> {
+    if n == 1 {
+        vec![name.to_string()]
+    } else {
+        (1..=n).map(|i| format!("{name}[{i}]")).collect()
+    }
+}
+
+/// (table index, component) of each Real parameter value reference, in order.
+fn real_parameter_slots() -> &'static [(usize, usize)] {
+    static S: OnceLock<Vec<(usize, usize)>> = OnceLock::new();
+    S.get_or_init(|| {
+        let d = Settings::default();
+        REAL_PARAMETERS
+            .iter()
+            .enumerate()
+            .flat_map(|(k, p)| (0..(p.get)(&d).len()).map(move |i| (k, i)))
+            .collect()
+    })
+}
+
+/// (table index, component) of each Real output value reference, in order.
+fn real_output_slots() -> &'static [(usize, usize)] {
+    static S: OnceLock<Vec<(usize, usize)>> = OnceLock::new();
+    S.get_or_init(|| {
+        REAL_OUTPUTS
+            .iter()
+            .enumerate()
+            .flat_map(|(k, o)| (0..o.len).map(move |i| (k, i)))
+            .collect()
+    })
 }
 
 fn build_description() -> ModelDescription {
+    let d = Settings::default();
     let mut b = ModelDescription::builder("NetPocket", "NetPocket")
-        .description("NetPocket plant (placeholder): the spacecraft rigid body under body torque and inertial force, RK4 at internal step h")
-        .default_experiment(0.0, 20.0, 0.01);
-    for (i, n) in arr("torque", 3) {
-        b = b.variable(ScalarVariable::real_input(
-            &n,
-            vr::TORQUE + i as u32,
-            0.0,
+        .description("NetPocket plant: the spacecraft with eight closing rods, the ANCF net pocket hung from its root ring and rods, the optional winch line, the target rigid body and Hertz-type net-target contact with friction, advanced by one coupled implicit step; 0-t_close capture, then tow")
+        .default_experiment(0.0, 20.0, 0.01)
+        .unit(Unit::si("N.s", [1, 1, -1, 0, 0, 0, 0, 0]))
+        .unit(Unit::si("N.m.s", [1, 2, -1, 0, 0, 0, 0, 0]));
+    for (base, name, unit, desc) in [
+        (
+            vr::TORQUE,
+            "torque",
             "N.m",
             "control torque on the spacecraft, body frame",
-        ));
-    }
-    for (i, n) in arr("force", 3) {
-        b = b.variable(ScalarVariable::real_input(
-            &n,
-            vr::FORCE + i as u32,
-            0.0,
+        ),
+        (
+            vr::FORCE,
+            "force",
             "N",
             "control force on the spacecraft, inertial frame",
-        ));
-    }
-    let outs: [(&str, u32, usize, &str, &str); 4] = [
-        (
-            "sc.q",
-            vr::Q,
-            4,
-            "",
-            "spacecraft attitude quaternion (Hamilton, scalar first, body to inertial)",
         ),
-        ("sc.w", vr::W, 3, "rad/s", "spacecraft body rates"),
-        ("sc.r", vr::R, 3, "m", "spacecraft position, inertial"),
-        ("sc.v", vr::V, 3, "m/s", "spacecraft velocity, inertial"),
-    ];
-    for (name, base, n, unit, desc) in outs {
-        for (i, nm) in arr(name, n) {
-            b = b.variable(ScalarVariable::real_output(
-                &nm,
-                base + i as u32,
-                unit,
-                desc,
-            ));
-            b = b.output_dependencies(&nm, &[]);
-        }
-    }
-    b = b.variable(
-        ScalarVariable::real_parameter("sc.mass", vr::MASS, 1210.0, "kg", "spacecraft mass")
-            .min(1e-6),
-    );
-    for (i, n) in arr("sc.inertia", 3) {
-        let v = [4282.0, 12736.0, 14498.0][i];
-        b = b.variable(
-            ScalarVariable::real_parameter(
-                &n,
-                vr::INERTIA + i as u32,
-                v,
-                "kg.m2",
-                "spacecraft principal inertia",
-            )
-            .min(1e-9),
-        );
-    }
-    for (name, base, unit, desc) in [
-        (
-            "sc.r0",
-            vr::R0,
-            "m",
-            "initial spacecraft position, inertial",
-        ),
-        (
-            "sc.v0",
-            vr::V0,
-            "m/s",
-            "initial spacecraft velocity, inertial",
-        ),
-        ("sc.w0", vr::W0, "rad/s", "initial spacecraft body rates"),
     ] {
-        for (i, n) in arr(name, 3) {
-            b = b.variable(ScalarVariable::real_parameter(
-                &n,
+        for (i, n) in components(name, 3).iter().enumerate() {
+            b = b.variable(ScalarVariable::real_input(
+                n,
                 base + i as u32,
                 0.0,
                 unit,
@@ -229,32 +599,168 @@ fn build_description() -> ModelDescription {
             ));
         }
     }
-    b = b.variable(
-        ScalarVariable::real_parameter("h", vr::H, 1e-3, "s", "internal RK4 step")
-            .min(1e-9)
-            .max(10.0),
-    );
+    let mut k = 0u32;
+    for o in REAL_OUTPUTS {
+        for n in components(o.name, o.len) {
+            b = b.variable(ScalarVariable::real_output(
+                &n,
+                vr::OUTPUTS + k,
+                o.unit,
+                o.description,
+            ));
+            b = b.output_dependencies(&n, &[]);
+            k += 1;
+        }
+    }
+    for (j, o) in INTEGER_OUTPUTS.iter().enumerate() {
+        b = b.variable(ScalarVariable::integer_output(
+            o.name,
+            vr::INTEGER_OUTPUTS + j as u32,
+            o.description,
+        ));
+        b = b.output_dependencies(o.name, &[]);
+    }
+    let mut k = 0u32;
+    for p in REAL_PARAMETERS {
+        let starts = (p.get)(&d);
+        for (i, n) in components(p.name, starts.len()).iter().enumerate() {
+            let mut v = ScalarVariable::real_parameter(
+                n,
+                vr::PARAMETERS + k,
+                starts[i],
+                p.unit,
+                p.description,
+            );
+            if p.min.is_finite() {
+                v = v.min(p.min);
+            }
+            if p.max.is_finite() {
+                v = v.max(p.max);
+            }
+            if p.tunable {
+                v = v.tunable();
+            }
+            b = b.variable(v);
+            k += 1;
+        }
+    }
+    for (j, p) in INTEGER_PARAMETERS.iter().enumerate() {
+        let mut v = ScalarVariable::integer_parameter(
+            p.name,
+            vr::INTEGER_PARAMETERS + j as u32,
+            (p.get)(&d),
+            p.description,
+        )
+        .min(p.min as f64)
+        .max(p.max as f64);
+        if p.tunable {
+            v = v.tunable();
+        }
+        b = b.variable(v);
+    }
+    b = b.variable(ScalarVariable::boolean_parameter(
+        "winch.enabled",
+        vr::WINCH_ENABLED,
+        d.plant.winch.enabled,
+        "whether the winch closing line along the mouth edge exists (off: the rods alone close the mouth)",
+    ));
+    b = b.variable(ScalarVariable::string_parameter(
+        "vtk_dir",
+        vr::VTK_DIR,
+        &d.plant.vtk.dir,
+        "directory of the ParaView output (capture.pvd and .vtu frames every vtk_interval); empty: no output",
+    ));
     b.build()
         .expect("NetPocket description is valid (unit-tested)")
 }
 
-fn idx(v: u32, base: u32, n: u32) -> Option<usize> {
-    (v >= base && v < base + n).then(|| (v - base) as usize)
+fn idx(v: u32, base: u32, n: usize) -> Option<usize> {
+    (v >= base && ((v - base) as usize) < n).then(|| (v - base) as usize)
+}
+
+/// The NetPocket FMU model.
+#[derive(Debug, Clone)]
+pub struct NetPocket {
+    settings: Settings,
+    torque: [f64; 3],
+    force: [f64; 3],
+    /// The plant, from `fmi2ExitInitializationMode` on.
+    plant: Option<Plant>,
+    /// Before initialisation: the plant the current parameters build, for reading initial
+    /// outputs (without ParaView output); rebuilt after any parameter change.
+    preview: OnceCell<Result<Box<Plant>, String>>,
+    /// Energies and momenta of the current state.
+    derived: Cell<Option<Derived>>,
 }
 
 impl NetPocket {
-    fn initial_state(&self) -> BodyState {
-        BodyState {
-            q: [1.0, 0.0, 0.0, 0.0],
-            w: self.w0,
-            r: self.r0,
-            v: self.v0,
+    /// The parameters as set.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// The plant (after initialisation).
+    pub fn plant(&self) -> Option<&Plant> {
+        self.plant.as_ref()
+    }
+
+    fn view(&self) -> Result<&Plant, String> {
+        if let Some(p) = &self.plant {
+            return Ok(p);
+        }
+        self.preview
+            .get_or_init(|| self.settings.build_plant(false).map(Box::new))
+            .as_deref()
+            .map_err(|e| e.clone())
+    }
+
+    fn derived(&self, p: &Plant) -> Derived {
+        if let Some(d) = self.derived.get() {
+            return d;
+        }
+        let d = Derived::of(p);
+        self.derived.set(Some(d));
+        d
+    }
+
+    fn parameters_changed(&mut self) {
+        self.preview = OnceCell::new();
+        self.derived.set(None);
+    }
+
+    /// After a tunable parameter changed with the plant running: hand the new parameters to
+    /// the plant if they validate, else restore the old value (`undo`) and refuse.
+    fn retune(&mut self, undo: impl FnOnce(&mut Settings)) -> Result<(), String> {
+        let Some(plant) = self.plant.as_mut() else {
+            self.parameters_changed();
+            return Ok(());
+        };
+        match self
+            .settings
+            .plant_params()
+            .and_then(|p| p.validate().map(|_| p))
+        {
+            Ok(p) => {
+                plant.params = p;
+                Ok(())
+            }
+            Err(e) => {
+                undo(&mut self.settings);
+                Err(e.to_string())
+            }
         }
     }
 
-    /// The current rigid-body state.
-    pub fn state(&self) -> &BodyState {
-        &self.state
+    /// Restores `settings`' tunable values into a copy of `base` (to compare structure).
+    fn with_tunables(base: &Settings, from: &Settings) -> Settings {
+        let mut s = base.clone();
+        for p in REAL_PARAMETERS.iter().filter(|p| p.tunable) {
+            (p.get_mut)(&mut s).copy_from_slice((p.get)(from));
+        }
+        for p in INTEGER_PARAMETERS.iter().filter(|p| p.tunable) {
+            (p.set)(&mut s, (p.get)(from)).expect("a value read from valid settings");
+        }
+        s
     }
 }
 
@@ -265,170 +771,212 @@ impl Model for NetPocket {
     }
 
     fn instantiate(_ctx: &InstantiateContext) -> Result<Self, String> {
-        let m = NetPocket {
-            params: BodyParams {
-                mass: 1210.0,
-                inertia: [4282.0, 12736.0, 14498.0],
-            },
-            r0: [0.0; 3],
-            v0: [0.0; 3],
-            w0: [0.0; 3],
-            h: 1e-3,
+        Ok(NetPocket {
+            settings: Settings::default(),
             torque: [0.0; 3],
             force: [0.0; 3],
-            state: BodyState {
-                q: [1.0, 0.0, 0.0, 0.0],
-                w: [0.0; 3],
-                r: [0.0; 3],
-                v: [0.0; 3],
-            },
-            initialised: false,
-        };
-        Ok(m)
+            plant: None,
+            preview: OnceCell::new(),
+            derived: Cell::new(None),
+        })
     }
 
     fn get_real(&self, v: u32) -> Result<f64, String> {
-        // Before initialisation the outputs show the state the parameters define.
-        let s = if self.initialised {
-            self.state
-        } else {
-            self.initial_state()
-        };
-        let p = &self.params;
-        Ok(if let Some(i) = idx(v, vr::TORQUE, 3) {
-            self.torque[i]
-        } else if let Some(i) = idx(v, vr::FORCE, 3) {
-            self.force[i]
-        } else if let Some(i) = idx(v, vr::Q, 4) {
-            s.q[i]
-        } else if let Some(i) = idx(v, vr::W, 3) {
-            s.w[i]
-        } else if let Some(i) = idx(v, vr::R, 3) {
-            s.r[i]
-        } else if let Some(i) = idx(v, vr::V, 3) {
-            s.v[i]
-        } else if v == vr::MASS {
-            p.mass
-        } else if let Some(i) = idx(v, vr::INERTIA, 3) {
-            p.inertia[i]
-        } else if let Some(i) = idx(v, vr::R0, 3) {
-            self.r0[i]
-        } else if let Some(i) = idx(v, vr::V0, 3) {
-            self.v0[i]
-        } else if let Some(i) = idx(v, vr::W0, 3) {
-            self.w0[i]
-        } else if v == vr::H {
-            self.h
-        } else {
-            return Err(format!("no Real variable {v}"));
-        })
+        if let Some(i) = idx(v, vr::TORQUE, 3) {
+            return Ok(self.torque[i]);
+        }
+        if let Some(i) = idx(v, vr::FORCE, 3) {
+            return Ok(self.force[i]);
+        }
+        if let Some(s) = idx(v, vr::PARAMETERS, real_parameter_slots().len()) {
+            let (k, i) = real_parameter_slots()[s];
+            return Ok((REAL_PARAMETERS[k].get)(&self.settings)[i]);
+        }
+        if let Some(s) = idx(v, vr::OUTPUTS, real_output_slots().len()) {
+            let (k, i) = real_output_slots()[s];
+            let p = self.view()?;
+            let d = self.derived(p);
+            return Ok((REAL_OUTPUTS[k].value)(p, &d, i));
+        }
+        Err(format!("no Real variable with value reference {v}"))
     }
 
     fn set_real(&mut self, v: u32, x: f64) -> Result<(), String> {
         if let Some(i) = idx(v, vr::TORQUE, 3) {
             self.torque[i] = x;
-        } else if let Some(i) = idx(v, vr::FORCE, 3) {
-            self.force[i] = x;
-        } else if v == vr::MASS {
-            self.params.mass = x;
-        } else if let Some(i) = idx(v, vr::INERTIA, 3) {
-            self.params.inertia[i] = x;
-        } else if let Some(i) = idx(v, vr::R0, 3) {
-            self.r0[i] = x;
-        } else if let Some(i) = idx(v, vr::V0, 3) {
-            self.v0[i] = x;
-        } else if let Some(i) = idx(v, vr::W0, 3) {
-            self.w0[i] = x;
-        } else if v == vr::H {
-            self.h = x;
-        } else {
-            return Err(format!("no settable Real variable {v}"));
+            return Ok(());
         }
-        Ok(())
+        if let Some(i) = idx(v, vr::FORCE, 3) {
+            self.force[i] = x;
+            return Ok(());
+        }
+        if let Some(s) = idx(v, vr::PARAMETERS, real_parameter_slots().len()) {
+            let (k, i) = real_parameter_slots()[s];
+            let p = &REAL_PARAMETERS[k];
+            if self.plant.is_some() && !p.tunable {
+                return Err(format!("{} is fixed after initialisation", p.name));
+            }
+            let old = (p.get)(&self.settings)[i];
+            (p.get_mut)(&mut self.settings)[i] = x;
+            return self.retune(|s| (p.get_mut)(s)[i] = old);
+        }
+        Err(format!(
+            "no settable Real variable with value reference {v}"
+        ))
+    }
+
+    fn get_integer(&self, v: u32) -> Result<i32, String> {
+        if let Some(k) = idx(v, vr::INTEGER_PARAMETERS, INTEGER_PARAMETERS.len()) {
+            return Ok((INTEGER_PARAMETERS[k].get)(&self.settings));
+        }
+        if let Some(k) = idx(v, vr::INTEGER_OUTPUTS, INTEGER_OUTPUTS.len()) {
+            return Ok((INTEGER_OUTPUTS[k].value)(self.view()?));
+        }
+        Err(format!("no Integer variable with value reference {v}"))
+    }
+
+    fn set_integer(&mut self, v: u32, x: i32) -> Result<(), String> {
+        let Some(k) = idx(v, vr::INTEGER_PARAMETERS, INTEGER_PARAMETERS.len()) else {
+            return Err(format!(
+                "no settable Integer variable with value reference {v}"
+            ));
+        };
+        let p = &INTEGER_PARAMETERS[k];
+        if self.plant.is_some() && !p.tunable {
+            return Err(format!("{} is fixed after initialisation", p.name));
+        }
+        let old = (p.get)(&self.settings);
+        (p.set)(&mut self.settings, x).map_err(|e| format!("{} = {x}: {e}", p.name))?;
+        self.retune(|s| {
+            (p.set)(s, old).expect("the previous value was accepted");
+        })
+    }
+
+    fn get_boolean(&self, v: u32) -> Result<bool, String> {
+        match v {
+            vr::WINCH_ENABLED => Ok(self.settings.plant.winch.enabled),
+            _ => Err(format!("no Boolean variable with value reference {v}")),
+        }
+    }
+
+    fn set_boolean(&mut self, v: u32, x: bool) -> Result<(), String> {
+        match v {
+            vr::WINCH_ENABLED if self.plant.is_none() => {
+                self.settings.plant.winch.enabled = x;
+                self.parameters_changed();
+                Ok(())
+            }
+            vr::WINCH_ENABLED => Err("winch.enabled is fixed after initialisation".into()),
+            _ => Err(format!(
+                "no settable Boolean variable with value reference {v}"
+            )),
+        }
+    }
+
+    fn get_string(&self, v: u32) -> Result<String, String> {
+        match v {
+            vr::VTK_DIR => Ok(self.settings.plant.vtk.dir.clone()),
+            _ => Err(format!("no String variable with value reference {v}")),
+        }
+    }
+
+    fn set_string(&mut self, v: u32, x: &str) -> Result<(), String> {
+        match v {
+            vr::VTK_DIR if self.plant.is_none() => {
+                self.settings.plant.vtk.dir = x.to_string();
+                self.parameters_changed();
+                Ok(())
+            }
+            vr::VTK_DIR => Err("vtk_dir is fixed after initialisation".into()),
+            _ => Err(format!(
+                "no settable String variable with value reference {v}"
+            )),
+        }
     }
 
     fn exit_initialization(&mut self) -> Result<(), String> {
-        if !(self.params.mass > 0.0) {
-            return Err(format!("sc.mass = {} kg must be > 0", self.params.mass));
-        }
-        for (i, j) in self.params.inertia.iter().enumerate() {
-            if !(*j > 0.0) {
-                return Err(format!("sc.inertia[{}] = {j} kg m2 must be > 0", i + 1));
-            }
-        }
-        if !(self.h > 0.0) {
-            return Err(format!("h = {} s must be > 0", self.h));
-        }
-        self.state = self.initial_state();
-        self.initialised = true;
+        let plant = self.settings.build_plant(true)?;
+        self.plant = Some(plant);
+        self.parameters_changed();
         Ok(())
     }
 
-    fn do_step(&mut self, _t: f64, h_comm: f64) -> StepOutcome {
-        // Sub-steps of h, the last one shortened to land exactly on t + h_comm.
-        let mut done = 0.0;
-        let mut s = self.state;
-        let n_max = (h_comm / self.h).ceil() + 2.0;
-        if n_max > 1e9 {
-            return StepOutcome::Error(format!(
-                "communication step {h_comm} s needs more than 1e9 sub-steps of h = {} s",
-                self.h
-            ));
+    fn do_step(&mut self, t: f64, h: f64) -> StepOutcome {
+        let Some(plant) = self.plant.as_mut() else {
+            return StepOutcome::Error(
+                "the plant is not initialised (call fmi2ExitInitializationMode first)".into(),
+            );
+        };
+        self.derived.set(None);
+        if let Err(e) = plant.set_inputs(Vector3::from(self.force), Vector3::from(self.torque)) {
+            return StepOutcome::Error(format!("input {}: {}", e.variable, e.reason));
         }
-        while done < h_comm {
-            let remaining = h_comm - done;
-            // Avoid a sliver sub-step from rounding: finish within 1e-9 h.
-            let dt = if remaining <= self.h * (1.0 + 1e-9) {
-                remaining
-            } else {
-                self.h
-            };
-            s = rk4_step(&self.params, &s, self.torque, self.force, dt);
-            done = if dt == remaining { h_comm } else { done + dt };
+        match plant.step_to(t + h) {
+            Ok(()) => StepOutcome::Completed,
+            Err(PlantError::Discard(reason)) => StepOutcome::Discard {
+                reason,
+                last_successful_time: plant.time(),
+            },
+            Err(e @ PlantError::Param(_)) => StepOutcome::Error(e.to_string()),
         }
-        if s.q
-            .iter()
-            .chain(&s.w)
-            .chain(&s.r)
-            .chain(&s.v)
-            .any(|x| !x.is_finite())
-        {
-            return StepOutcome::Error("the rigid-body state became non-finite".into());
-        }
-        self.state = s;
-        StepOutcome::Completed
     }
 
     fn write_state(&self, w: &mut StateWriter) {
-        w.f64(self.params.mass);
-        w.f64_slice(&self.params.inertia);
-        w.f64_slice(&self.r0);
-        w.f64_slice(&self.v0);
-        w.f64_slice(&self.w0);
-        w.f64(self.h);
+        for p in REAL_PARAMETERS {
+            w.f64_slice((p.get)(&self.settings));
+        }
+        for p in INTEGER_PARAMETERS {
+            w.i32((p.get)(&self.settings));
+        }
+        w.bool(self.settings.plant.winch.enabled);
+        w.str(&self.settings.plant.vtk.dir);
         w.f64_slice(&self.torque);
         w.f64_slice(&self.force);
-        w.f64_slice(&self.state.q);
-        w.f64_slice(&self.state.w);
-        w.f64_slice(&self.state.r);
-        w.f64_slice(&self.state.v);
-        w.bool(self.initialised);
+        w.bool(self.plant.is_some());
+        if let Some(p) = &self.plant {
+            let mut pw = state_bytes::StateWriter::default();
+            p.write_state(&mut pw);
+            w.bytes(&pw.bytes);
+        }
     }
 
     fn read_state(&mut self, r: &mut StateReader<'_>) -> Result<(), StateError> {
-        self.params.mass = r.f64("sc.mass")?;
-        r.f64_into(&mut self.params.inertia, "sc.inertia")?;
-        r.f64_into(&mut self.r0, "sc.r0")?;
-        r.f64_into(&mut self.v0, "sc.v0")?;
-        r.f64_into(&mut self.w0, "sc.w0")?;
-        self.h = r.f64("h")?;
-        r.f64_into(&mut self.torque, "torque")?;
-        r.f64_into(&mut self.force, "force")?;
-        r.f64_into(&mut self.state.q, "sc.q")?;
-        r.f64_into(&mut self.state.w, "sc.w")?;
-        r.f64_into(&mut self.state.r, "sc.r")?;
-        r.f64_into(&mut self.state.v, "sc.v")?;
-        self.initialised = r.bool("initialised")?;
+        let mut s = Settings::default();
+        for p in REAL_PARAMETERS {
+            r.f64_into((p.get_mut)(&mut s), p.name)?;
+        }
+        for p in INTEGER_PARAMETERS {
+            let x = r.i32(p.name)?;
+            (p.set)(&mut s, x).map_err(|e| StateError(format!("{}: {e}", p.name)))?;
+        }
+        s.plant.winch.enabled = r.bool("winch.enabled")?;
+        s.plant.vtk.dir = r.string("vtk_dir")?;
+        let mut torque = [0.0; 3];
+        let mut force = [0.0; 3];
+        r.f64_into(&mut torque, "torque")?;
+        r.f64_into(&mut force, "force")?;
+        let plant = if r.bool("plant present")? {
+            let bytes = r.bytes("plant state")?;
+            // Same structure as the live plant: restore into it (tunables from the state),
+            // else build the plant the saved parameters describe.
+            let mut plant = match &self.plant {
+                Some(p) if Self::with_tunables(&self.settings, &s) == s => {
+                    let mut p = p.clone();
+                    p.params = s.plant_params().map_err(|e| StateError(e.to_string()))?;
+                    p
+                }
+                _ => s.build_plant(true).map_err(StateError)?,
+            };
+            plant.read_state(bytes).map_err(StateError)?;
+            Some(plant)
+        } else {
+            None
+        };
+        self.settings = s;
+        self.torque = torque;
+        self.force = force;
+        self.plant = plant;
+        self.parameters_changed();
         Ok(())
     }
 }
@@ -436,7 +984,7 @@ impl Model for NetPocket {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use netpocket_fmi::FmuKind;
+    use netpocket_fmi::{Causality, FmuKind, VarType, Variability};
 
     fn model() -> NetPocket {
         let ctx = InstantiateContext {
@@ -448,122 +996,425 @@ mod tests {
         NetPocket::instantiate(&ctx).unwrap()
     }
 
-    #[test]
-    fn description_builds_with_final_names() {
-        let d = NetPocket::description();
-        for n in [
-            "torque[3]",
-            "force[1]",
-            "sc.q[4]",
-            "sc.w[3]",
-            "sc.r[1]",
-            "sc.v[2]",
-            "sc.mass",
-            "sc.inertia[2]",
-            "sc.r0[3]",
-            "sc.v0[1]",
-            "sc.w0[2]",
-            "h",
-        ] {
-            assert!(d.variable_by_name(n).is_some(), "{n}");
-        }
-        assert!(d.model_exchange.is_none());
-        assert_eq!(ModelDescription::from_xml(&d.to_xml()).unwrap(), *d);
+    fn vr_of(name: &str) -> u32 {
+        NetPocket::description()
+            .variable_by_name(name)
+            .unwrap_or_else(|| panic!("{name} not declared"))
+            .value_reference
     }
 
-    /// Constant torque about the principal x axis from w0 along x: w(t) = w0 + tau/J1 t,
-    /// angle phi = w0 t + tau t^2 / (2 J1), q = [cos(phi/2), sin(phi/2), 0, 0]; constant force:
-    /// r = r0 + v0 t + F t^2 / (2 m). Communication steps of 0.03 s with h = 1e-2 s exercise
-    /// the shortened last sub-step.
+    fn real(m: &NetPocket, name: &str) -> f64 {
+        m.get_real(vr_of(name)).unwrap()
+    }
+
+    fn set(m: &mut NetPocket, name: &str, x: f64) {
+        m.set_real(vr_of(name), x).unwrap();
+    }
+
+    fn set_int(m: &mut NetPocket, name: &str, x: i32) {
+        m.set_integer(vr_of(name), x).unwrap();
+    }
+
+    fn vec3(m: &NetPocket, name: &str) -> Vector3<f64> {
+        Vector3::from_fn(|i, _| real(m, &format!("{name}[{}]", i + 1)))
+    }
+
+    fn run(m: &mut NetPocket, t0: f64, t1: f64, dt: f64) {
+        let n = ((t1 - t0) / dt).round() as usize;
+        for k in 0..n {
+            let t = t0 + k as f64 * dt;
+            assert_eq!(m.do_step(t, dt), StepOutcome::Completed, "step at {t} s");
+        }
+    }
+
+    /// Every Real and Integer output (value reference order).
+    fn all_outputs(m: &NetPocket) -> (Vec<f64>, Vec<i32>) {
+        let reals = (0..real_output_slots().len() as u32)
+            .map(|k| m.get_real(vr::OUTPUTS + k).unwrap())
+            .collect();
+        let ints = (0..INTEGER_OUTPUTS.len() as u32)
+            .map(|k| m.get_integer(vr::INTEGER_OUTPUTS + k).unwrap())
+            .collect();
+        (reals, ints)
+    }
+
     #[test]
-    fn rigid_body_matches_closed_form() {
-        let mut m = model();
-        let (tau, w0, j1, mass) = (50.0, 0.02, 4282.0, 1210.0);
-        m.set_real(vr::TORQUE, tau).unwrap();
-        m.set_real(vr::W0, w0).unwrap();
-        m.set_real(vr::H, 1e-2).unwrap();
-        let f = [12.0, -30.0, 5.0];
-        let (r0, v0) = ([1.0, 2.0, 3.0], [0.1, -0.2, 0.05]);
-        for i in 0..3 {
-            m.set_real(vr::FORCE + i as u32, f[i]).unwrap();
-            m.set_real(vr::R0 + i as u32, r0[i]).unwrap();
-            m.set_real(vr::V0 + i as u32, v0[i]).unwrap();
-        }
-        m.exit_initialization().unwrap();
-        let dt = 0.03;
-        let mut t = 0.0;
-        for _ in 0..400 {
-            assert_eq!(m.do_step(t, dt), StepOutcome::Completed);
-            t += dt;
-        }
-        let t = 400.0 * dt;
-        let w = w0 + tau / j1 * t;
-        let phi = w0 * t + tau * t * t / (2.0 * j1);
-        let s = m.state();
-        assert!((s.w[0] - w).abs() < 1e-12, "{} vs {w}", s.w[0]);
-        assert!(s.w[1].abs() < 1e-15 && s.w[2].abs() < 1e-15);
-        let q = [(phi / 2.0).cos(), (phi / 2.0).sin(), 0.0, 0.0];
-        for i in 0..4 {
-            assert!(
-                (s.q[i] - q[i]).abs() < 1e-9,
-                "q[{i}] {} vs {}",
-                s.q[i],
-                q[i]
+    fn description_declares_every_system_md_variable_and_every_parameter() {
+        let d = NetPocket::description();
+        let mut names: Vec<(String, Causality)> = Vec::new();
+        for (n, len) in [("torque", 3), ("force", 3)] {
+            names.extend(
+                components(n, len)
+                    .into_iter()
+                    .map(|s| (s, Causality::Input)),
             );
         }
+        for (n, len) in [
+            ("sc.q", 4),
+            ("sc.w", 3),
+            ("sc.r", 3),
+            ("sc.v", 3),
+            ("target.q", 4),
+            ("target.w", 3),
+            ("target.r", 3),
+            ("target.v", 3),
+            ("contact.force", 3),
+            ("contact.force_norm", 1),
+            ("contact.points", 1),
+            ("contact.max_penetration", 1),
+            ("contact.torque_est", 3),
+            ("contact.torque_true", 3),
+            ("net.force_on_sc", 3),
+            ("net.torque_on_sc", 3),
+            ("phase", 1),
+            ("energy.kinetic", 1),
+            ("energy.strain", 1),
+            ("energy.total", 1),
+            ("momentum.linear", 3),
+            ("momentum.angular", 3),
+            ("solver.newton_iterations", 1),
+            ("solver.factorizations", 1),
+            ("solver.step_retries", 1),
+            ("solver.steps", 1),
+            ("rods.angle", 1),
+        ] {
+            names.extend(
+                components(n, len)
+                    .into_iter()
+                    .map(|s| (s, Causality::Output)),
+            );
+        }
+        for (n, len) in [
+            ("sc.mass", 1),
+            ("sc.inertia", 3),
+            ("sc.q0", 4),
+            ("sc.r0", 3),
+            ("sc.v0", 3),
+            ("sc.w0", 3),
+            ("target.q0", 4),
+            ("target.r0", 3),
+            ("target.v0", 3),
+            ("target.w0", 3),
+            ("target.shape", 1),
+            ("target.radius", 1),
+            ("target.half_extents", 3),
+            ("target.mass", 1),
+            ("target.inertia", 3),
+            ("net.n_around", 1),
+            ("net.n_along", 1),
+            ("contact.stiffness", 1),
+            ("contact.damping_model", 1),
+            ("torque_est.seed", 1),
+            ("solver.step", 1),
+            ("vtk_dir", 1),
+            ("vtk_interval", 1),
+            ("winch.enabled", 1),
+        ] {
+            names.extend(
+                components(n, len)
+                    .into_iter()
+                    .map(|s| (s, Causality::Parameter)),
+            );
+        }
+        for (n, c) in &names {
+            let v = d
+                .variable_by_name(n)
+                .unwrap_or_else(|| panic!("{n} not declared"));
+            assert_eq!(v.causality, *c, "{n}");
+        }
+        for n in [
+            "contact.points",
+            "phase",
+            "solver.steps",
+            "net.n_along",
+            "target.shape",
+        ] {
+            assert_eq!(
+                d.variable_by_name(n).unwrap().var_type(),
+                VarType::Integer,
+                "{n}"
+            );
+        }
+        // Every Real parameter: start = the PlantParams default, a description, its bounds.
+        let s = Settings::default();
+        let p = PlantParams::default();
+        for par in REAL_PARAMETERS {
+            for (i, n) in components(par.name, (par.get)(&s).len()).iter().enumerate() {
+                let v = d.variable_by_name(n).unwrap();
+                assert_eq!(v.real().unwrap().start, Some((par.get)(&s)[i]), "{n}");
+                assert!(!v.description.is_empty(), "{n}");
+                let var = if par.tunable {
+                    Variability::Tunable
+                } else {
+                    Variability::Fixed
+                };
+                assert_eq!(v.variability, var, "{n}");
+            }
+        }
+        assert_eq!(real(&model(), "sc.mass"), p.spacecraft.mass);
+        assert_eq!(real(&model(), "target.v0[2]"), p.target.v0[1]);
+        assert_eq!(real(&model(), "solver.step"), p.solver.step);
+        assert_eq!(
+            model().get_integer(vr_of("net.n_around")).unwrap() as usize,
+            p.net.n_around
+        );
+        assert_eq!(ModelDescription::from_xml(&d.to_xml()).unwrap(), *d);
+        let e = d.default_experiment.as_ref().unwrap();
+        assert_eq!(
+            (e.start_time, e.stop_time, e.step_size),
+            (0.0, 20.0, Some(0.01))
+        );
+    }
+
+    /// 0.2 s of capture on the coarse 2 m mesh with constant inputs: every output finite, and
+    /// the total linear momentum output changed by the impulse F t of the input force (the
+    /// rods' drive, net forces and contact are internal).
+    #[test]
+    fn short_run_conserves_momentum_up_to_the_input_impulse() {
+        let mut m = model();
+        let f = [10.0, 50.0, -20.0];
         for i in 0..3 {
-            let r = r0[i] + v0[i] * t + f[i] * t * t / (2.0 * mass);
-            let v = v0[i] + f[i] / mass * t;
-            assert!((s.r[i] - r).abs() < 1e-9, "r[{i}] {} vs {r}", s.r[i]);
-            assert!((s.v[i] - v).abs() < 1e-11, "v[{i}]");
-        }
-    }
-
-    #[test]
-    fn sub_steps_land_exactly_and_torque_free_spin_conserves_energy() {
-        // Torque-free spin about a tilted axis: rotational energy and |J w| are invariants.
-        let mut m = model();
-        for (i, w) in [0.01, 0.2, 0.03].iter().enumerate() {
-            m.set_real(vr::W0 + i as u32, *w).unwrap();
+            set(&mut m, &format!("force[{}]", i + 1), f[i]);
+            set(&mut m, &format!("torque[{}]", i + 1), [5.0, -3.0, 2.0][i]);
         }
         m.exit_initialization().unwrap();
-        let j = m.params.inertia;
-        let energy = |w: [f64; 3]| 0.5 * (0..3).map(|i| j[i] * w[i] * w[i]).sum::<f64>();
-        let hmag = |w: [f64; 3]| (0..3).map(|i| (j[i] * w[i]).powi(2)).sum::<f64>().sqrt();
-        let (e0, h0) = (energy(m.state.w), hmag(m.state.w));
-        let mut t = 0.0;
-        for _ in 0..200 {
-            // 0.0105 s = 10 full sub-steps and one of 0.5e-3 s.
-            m.do_step(t, 0.0105);
-            t += 0.0105;
+        let p0 = vec3(&m, "momentum.linear");
+        run(&mut m, 0.0, 0.2, 0.02);
+        let (reals, ints) = all_outputs(&m);
+        assert!(reals.iter().all(|x| x.is_finite()), "{reals:?}");
+        let dp = vec3(&m, "momentum.linear") - p0;
+        let impulse = Vector3::from(f) * 0.2;
+        let err = (dp - impulse).norm() / impulse.norm();
+        println!("dp {dp:?}, impulse {impulse:?}, relative error {err:.3e}, ints {ints:?}");
+        assert!(err < 1e-6, "relative momentum error {err:.3e}");
+        // Statistics: 0.2 s at h = 5 ms is 40 internal steps; capture phase.
+        assert_eq!(m.get_integer(vr_of("solver.steps")).unwrap(), 40);
+        assert_eq!(m.get_integer(vr_of("phase")).unwrap(), 0);
+        let q = [1, 2, 3, 4].map(|i| real(&m, &format!("sc.q[{i}]")));
+        assert!((q.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-12);
+        let angle = real(&m, "rods.angle");
+        let plant = m.plant().unwrap();
+        assert!((plant.time() - 0.2).abs() < 1e-15);
+        assert_eq!(angle, plant.params.rods.rod_angle(plant.time()).value);
+        assert!(angle > 0.0);
+    }
+
+    /// Tilting, moving and spinning the whole assembly at t = 0 (sc.q0, sc.r0, sc.v0, sc.w0)
+    /// is a rigid motion: the initial linear momentum is (m_sc + m_net) v0 + m_t v_t0 with
+    /// m_net = rho_A 8 a L (the eight flat a x L modules), and with no input the tilted,
+    /// displaced run reproduces the upright run in body terms: q(t) = q0 (x) q_upright(t),
+    /// strain and kinetic energy unchanged (frame invariance).
+    #[test]
+    fn initial_motion_is_a_rigid_motion_of_the_assembly() {
+        // The target at rest where the pocket holds it, in both runs (placed with the pocket).
+        let target_body = Vector3::new(0.0, -7.8, 0.0);
+        let mut up = model();
+        set(&mut up, "sc.w0[2]", 0.01);
+        set(&mut up, "target.v0[2]", 0.0);
+        up.exit_initialization().unwrap();
+        let mut tilted = model();
+        let half = 0.3f64 / 2.0;
+        let (c, s) = (half.cos(), half.sin());
+        let axis = Vector3::new(1.0, 2.0, -0.5).normalize();
+        let q0 =
+            UnitQuaternion::from_quaternion(Quaternion::new(c, s * axis.x, s * axis.y, s * axis.z));
+        let r0 = Vector3::new(3.0, 0.0, 0.0);
+        let target_r0 = r0 + q0 * target_body;
+        for (i, q) in [c, s * axis.x, s * axis.y, s * axis.z].iter().enumerate() {
+            set(&mut tilted, &format!("sc.q0[{}]", i + 1), *q);
+            set(&mut tilted, &format!("target.q0[{}]", i + 1), *q);
         }
-        assert!((energy(m.state.w) - e0).abs() < 1e-10 * e0);
-        assert!((hmag(m.state.w) - h0).abs() < 1e-10 * h0);
-        let qn: f64 = m.state.q.iter().map(|x| x * x).sum();
-        assert!((qn - 1.0).abs() < 1e-14);
+        for i in 0..3 {
+            set(&mut tilted, &format!("sc.r0[{}]", i + 1), r0[i]);
+            set(&mut tilted, &format!("target.r0[{}]", i + 1), target_r0[i]);
+        }
+        set(&mut tilted, "sc.w0[2]", 0.01);
+        set(&mut tilted, "target.v0[2]", 0.0);
+        tilted.exit_initialization().unwrap();
+
+        let mut moving = model();
+        let v0 = [0.02, -0.01, 0.03];
+        for i in 0..3 {
+            set(&mut moving, &format!("sc.v0[{}]", i + 1), v0[i]);
+        }
+        moving.exit_initialization().unwrap();
+        let p = PlantParams::default();
+        let m_net = p.net.areal_density() * 8.0 * p.rods.ring_side * p.rods.rod_length;
+        let expected = (p.spacecraft.mass + m_net) * Vector3::from(v0)
+            + p.target.mass * Vector3::from(p.target.v0);
+        let got = vec3(&moving, "momentum.linear");
+        assert!(
+            (got - expected).norm() < 1e-9 * expected.norm(),
+            "{got:?} vs {expected:?}"
+        );
+
+        run(&mut up, 0.0, 0.1, 0.05);
+        run(&mut tilted, 0.0, 0.1, 0.05);
+        let q_up = UnitQuaternion::from_quaternion(Quaternion::new(
+            real(&up, "sc.q[1]"),
+            real(&up, "sc.q[2]"),
+            real(&up, "sc.q[3]"),
+            real(&up, "sc.q[4]"),
+        ));
+        let q_t = [1, 2, 3, 4].map(|i| real(&tilted, &format!("sc.q[{i}]")));
+        let want = q0 * q_up;
+        let want = [want.w, want.i, want.j, want.k];
+        for i in 0..4 {
+            assert!(
+                (q_t[i] - want[i]).abs() < 1e-8,
+                "q[{i}] {} vs {}",
+                q_t[i],
+                want[i]
+            );
+        }
+        let r_want = r0 + q0 * vec3(&up, "sc.r");
+        let r_err = (vec3(&tilted, "sc.r") - r_want).norm();
+        println!("attitude {q_t:?} vs {want:?}, position error {r_err:e} m");
+        assert!(r_err < 1e-8, "{r_err}");
+        for n in ["energy.strain", "energy.kinetic"] {
+            let (a, b) = (real(&up, n), real(&tilted, n));
+            println!("{n}: upright {a:e}, tilted {b:e}");
+            assert!((a - b).abs() <= 1e-6 * a.abs().max(1e-9), "{n}: {a} vs {b}");
+        }
+    }
+
+    fn refusal(f: impl FnOnce(&mut NetPocket)) -> String {
+        let mut m = model();
+        f(&mut m);
+        m.exit_initialization().unwrap_err()
     }
 
     #[test]
-    fn bad_parameters_are_refused_with_their_name() {
+    fn bad_parameters_and_inputs_are_refused_naming_the_variable() {
+        let e = refusal(|m| set(m, "sc.mass", -1.0));
+        assert!(e.contains("sc.mass") && e.contains("> 0"), "{e}");
+        let e = refusal(|m| set(m, "contact.stiffness", -5.0));
+        assert!(e.contains("contact.stiffness"), "{e}");
+        let e = refusal(|m| set_int(m, "net.n_around", 0));
+        assert!(
+            e.contains("net.n_around") && e.contains("zero mesh cells"),
+            "{e}"
+        );
+        let e = refusal(|m| set(m, "target.radius", 7.5));
+        assert!(
+            e.contains("target.radius") && e.contains("larger than the pocket"),
+            "{e}"
+        );
+        let e = refusal(|m| {
+            set_int(m, "target.shape", 1);
+            set(m, "target.half_extents[2]", 7.0);
+        });
+        assert!(e.contains("larger than the pocket"), "{e}");
+        let e = refusal(|m| set(m, "sc.q0[1]", 0.0));
+        assert!(e.contains("sc.q0[1..4]") && e.contains("norm 0"), "{e}");
+        let e = refusal(|m| set(m, "target.q0[1]", 2.0));
+        assert!(e.contains("target.q0[1..4]"), "{e}");
+        let e = model().set_integer(vr_of("target.shape"), 5);
+        // Accepted into the settings (the layer enforces the declared 0..2), refused at build:
+        assert!(e.is_ok());
+        let e = refusal(|m| set_int(m, "target.shape", 5));
+        assert!(e.contains("target.shape"), "{e}");
+        // A NaN input is refused at the step, naming it; nothing was stepped.
         let mut m = model();
-        m.set_real(vr::INERTIA + 1, 0.0).unwrap();
-        let e = m.exit_initialization().unwrap_err();
-        assert!(e.contains("sc.inertia[2]"), "{e}");
-    }
-
-    #[test]
-    fn state_bytes_round_trip() {
-        let mut m = model();
-        m.set_real(vr::W0, 0.1).unwrap();
         m.exit_initialization().unwrap();
-        m.do_step(0.0, 0.5);
+        set(&mut m, "force[2]", f64::NAN);
+        match m.do_step(0.0, 0.01) {
+            StepOutcome::Error(e) => assert!(e.contains("force[2]") && e.contains("NaN"), "{e}"),
+            o => panic!("NaN force accepted: {o:?}"),
+        }
+        assert_eq!(m.plant().unwrap().time(), 0.0);
+        set(&mut m, "force[2]", 0.0);
+        set(&mut m, "torque[3]", f64::INFINITY);
+        match m.do_step(0.0, 0.01) {
+            StepOutcome::Error(e) => assert!(e.contains("torque[3]"), "{e}"),
+            o => panic!("infinite torque accepted: {o:?}"),
+        }
+        // Fixed parameters are refused after initialisation, tunables validated.
+        assert!(m
+            .set_real(vr_of("sc.mass"), 1000.0)
+            .unwrap_err()
+            .contains("sc.mass"));
+        let e = m.set_real(vr_of("solver.step"), 0.5).unwrap_err();
+        assert!(e.contains("solver.step"), "{e}");
+        assert_eq!(real(&m, "solver.step"), 5e-3);
+        set(&mut m, "solver.step", 2e-3);
+        assert_eq!(m.plant().unwrap().params.solver.step, 2e-3);
+    }
+
+    /// A Newton that cannot converge (tolerance 1e-300, one iteration, no halving) discards
+    /// the step at the last good time, with the plant's reason.
+    #[test]
+    fn a_failed_step_is_a_discard_at_the_last_good_time() {
+        let mut m = model();
+        m.exit_initialization().unwrap();
+        run(&mut m, 0.0, 0.02, 0.01);
+        set(&mut m, "solver.newton_tol", 1e-300);
+        set_int(&mut m, "solver.max_newton_iter", 1);
+        set_int(&mut m, "solver.max_step_halvings", 0);
+        match m.do_step(0.02, 0.01) {
+            StepOutcome::Discard {
+                reason,
+                last_successful_time,
+            } => {
+                assert!(!reason.is_empty());
+                assert_eq!(last_successful_time, 0.02);
+                assert_eq!(m.plant().unwrap().time(), 0.02);
+            }
+            o => panic!("expected a discard, got {o:?}"),
+        }
+    }
+
+    /// Serialise at 0.1 s, run on to 0.2 s; the state restored into a fresh instance (plant
+    /// rebuilt from the saved parameters) and into a clone (plant reused) both resume to
+    /// bit-identical outputs.
+    #[test]
+    fn state_round_trip_resumes_bit_identically() {
+        let mut m = model();
+        set(&mut m, "target.v0[2]", -0.05);
+        set(&mut m, "torque_est.noise_std[1]", 0.5);
+        set(&mut m, "force[1]", 4.0);
+        m.exit_initialization().unwrap();
+        run(&mut m, 0.0, 0.1, 0.02);
         let mut w = StateWriter::new();
         m.write_state(&mut w);
         let bytes = w.into_bytes();
-        let mut back = model();
+        let mut clone = m.clone();
+        run(&mut clone, 0.1, 0.14, 0.02);
+        run(&mut m, 0.1, 0.2, 0.02);
+
+        let mut fresh = model();
         let mut r = StateReader::new(&bytes);
-        back.read_state(&mut r).unwrap();
+        fresh.read_state(&mut r).unwrap();
         r.finish().unwrap();
-        assert_eq!(back, m);
+        assert_eq!(fresh.settings(), m.settings());
+        run(&mut fresh, 0.1, 0.2, 0.02);
+        let mut r = StateReader::new(&bytes);
+        clone.read_state(&mut r).unwrap();
+        run(&mut clone, 0.1, 0.2, 0.02);
+        let want = all_outputs(&m);
+        for got in [all_outputs(&fresh), all_outputs(&clone)] {
+            assert_eq!(got.1, want.1);
+            for (a, b) in got.0.iter().zip(&want.0) {
+                assert_eq!(a.to_bits(), b.to_bits(), "{a} vs {b}");
+            }
+        }
+        // Truncated bytes are refused with a reason, not a panic.
+        let mut r = StateReader::new(&bytes[..bytes.len() - 9]);
+        assert!(model().read_state(&mut r).is_err());
+    }
+
+    #[test]
+    fn outputs_before_initialisation_show_the_initial_state() {
+        let mut m = model();
+        set(&mut m, "target.r0[3]", 0.5);
+        assert_eq!(real(&m, "target.r[3]"), 0.5);
+        assert_eq!(real(&m, "target.r[2]"), -7.8);
+        assert_eq!(real(&m, "sc.q[1]"), 1.0);
+        assert_eq!(m.get_integer(vr_of("solver.steps")).unwrap(), 0);
+        set(&mut m, "sc.mass", -1.0);
+        assert!(m
+            .get_real(vr_of("sc.q[1]"))
+            .unwrap_err()
+            .contains("sc.mass"));
     }
 }
