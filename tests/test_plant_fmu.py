@@ -1,0 +1,278 @@
+"""NetPocket, the whole plant, through fmpy (issue 6), with a simple PD loop written here.
+
+Runs on the coarse 2 m mesh (the plant's fast mode). Checks: the README's fmpy example works
+as printed; the paper's escape scenario captures (contact during closing, target enclosed at
+20 s and towed along y); total linear momentum changes by exactly the input impulse, with and
+without contact; the spin scenario runs and friction takes spin out of the target; FMU state
+save/restore mid-capture is bit-identical; bad parameters are refused naming the variable."""
+
+from __future__ import annotations
+
+import math
+import pathlib
+import re
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+
+from conftest import ROOT, LogCapture, value_references
+
+COARSE = {"net.n_around": 3, "net.n_along": 6}  # elements per module: 2 m elements
+SYSTEM_OUTPUTS = (
+    [f"sc.q[{i}]" for i in range(1, 5)] + [f"target.q[{i}]" for i in range(1, 5)]
+    + [f"{b}[{i}]" for b in ("sc.w", "sc.r", "sc.v", "target.w", "target.r", "target.v",
+                             "contact.force", "contact.torque_est", "net.force_on_sc",
+                             "net.torque_on_sc", "momentum.linear", "momentum.angular")
+       for i in (1, 2, 3)]
+    + ["contact.force_norm", "contact.max_penetration"]
+)
+
+
+def _md(plant_dir):
+    return read_model_description(str(plant_dir))
+
+
+def _start(plant_dir, name):
+    v = next(v for v in _md(plant_dir).modelVariables if v.name == name)
+    return float(v.start)
+
+
+def coarse(plant_dir) -> dict:
+    """The mesh parameter the plant declares, set to its coarse (2 m) mode."""
+    names = {v.name for v in _md(plant_dir).modelVariables}
+    assert set(COARSE) <= names, sorted(n for n in names if n.startswith("net."))
+    return dict(COARSE)
+
+
+class Plant:
+    """One NetPocket instance in step mode, driven by a PD loop (or fixed inputs)."""
+
+    def __init__(self, plant_dir, params: dict | None = None, name="plant", log=None):
+        self.dir = plant_dir
+        self.vr = value_references(plant_dir)
+        md = _md(plant_dir)
+        self.types = {v.name: v.type for v in md.modelVariables}
+        self.log = log or LogCapture()
+        self.s = FMU2Slave(guid=md.guid, unzipDirectory=str(plant_dir),
+                           modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        self.s.instantiate(callbacks=self.log.callbacks, loggingOn=False)
+        self.s.setupExperiment(startTime=0.0)
+        for k, v in (params or {}).items():
+            self.set(k, v)
+        self.s.enterInitializationMode()
+        self.s.exitInitializationMode()
+        self.t = 0.0
+
+    def set(self, name, value):
+        kind = self.types[name]
+        if kind == "Real":
+            self.s.setReal([self.vr[name]], [float(value)])
+        elif kind == "Integer":
+            self.s.setInteger([self.vr[name]], [int(value)])
+        elif kind == "Boolean":
+            self.s.setBoolean([self.vr[name]], [bool(value)])
+        else:
+            self.s.setString([self.vr[name]], [str(value)])
+
+    def get(self, names):
+        return np.array(self.s.getReal([self.vr[n] for n in names]))
+
+    def vec(self, base, n=3):
+        return self.get([f"{base}[{i}]" for i in range(1, n + 1)])
+
+    def integer(self, name):
+        return self.s.getInteger([self.vr[name]])[0]
+
+    def apply(self, force, torque):
+        self.s.setReal([self.vr[f"force[{i}]"] for i in (1, 2, 3)], list(map(float, force)))
+        self.s.setReal([self.vr[f"torque[{i}]"] for i in (1, 2, 3)], list(map(float, torque)))
+
+    def step(self, h):
+        self.s.doStep(self.t, h)
+        self.t = round(self.t + h, 12)
+
+    def free(self):
+        self.s.terminate()
+        self.s.freeInstance()
+
+
+def quintic(t, t0, duration, distance):
+    """Tow reference: position, velocity, acceleration of a quintic smooth step."""
+    s = np.clip((t - t0) / duration, 0.0, 1.0)
+    p = distance * (10 * s**3 - 15 * s**4 + 6 * s**5)
+    v = distance * (30 * s**2 - 60 * s**3 + 30 * s**4) / duration if 0 < s < 1 else 0.0
+    a = distance * (60 * s - 180 * s**2 + 120 * s**3) / duration**2 if 0 < s < 1 else 0.0
+    return p, v, a
+
+
+class PdLoop:
+    """Attitude PD (natural frequency 1 rad/s, critically damped, per principal axis) and a
+    position PD on r - r_ref with the tow reference of system.md (+1 m along y, 10 to 20 s),
+    with the mass of spacecraft + net + target as the feedforward mass."""
+
+    def __init__(self, plant: Plant):
+        self.j = np.array([_start(plant.dir, f"sc.inertia[{i}]") for i in (1, 2, 3)])
+        m = _start(plant.dir, "sc.mass") + _start(plant.dir, "target.mass") + 25.0
+        self.m, self.kp, self.kd = m, 0.25 * m, 1.0 * m   # wn = 0.5 rad/s, zeta = 1
+
+    def __call__(self, p: Plant, t: float):
+        q, w = p.vec("sc.q", 4), p.vec("sc.w")
+        sign = 1.0 if q[0] >= 0 else -1.0
+        torque = -2 * self.j * sign * q[1:] - 2 * self.j * w   # u = -Kp q_v - Kd w
+        y, vy, ay = quintic(t, 10.0, 10.0, 1.0)
+        r_ref, v_ref = np.array([0.0, y, 0.0]), np.array([0.0, vy, 0.0])
+        force = -self.kp * (p.vec("sc.r") - r_ref) - self.kd * (p.vec("sc.v") - v_ref)
+        force[1] += self.m * ay
+        return force, torque
+
+
+def run(plant: Plant, stop: float, h: float = 0.05, loop=None, force=None, torque=None):
+    """Advance to `stop`; record SYSTEM_OUTPUTS, contact points and inputs at every step."""
+    rows, points, inputs = [], [], []
+    while plant.t < stop - 1e-9:
+        f, tq = loop(plant, plant.t) if loop else (force, torque)
+        plant.apply(f, tq)
+        plant.step(h)
+        rows.append([plant.t, *plant.get(SYSTEM_OUTPUTS)])
+        points.append(plant.integer("contact.points"))
+        inputs.append((np.array(f), np.array(tq)))
+    data = np.array(rows)
+    col = {n: data[:, i + 1] for i, n in enumerate(SYSTEM_OUTPUTS)}
+    col["time"] = data[:, 0]
+    col["contact.points"] = np.array(points)
+    return col, inputs
+
+
+def body_frame(q, v):
+    """Rotate an inertial vector into the body frame of unit quaternion q (scalar first)."""
+    q0, qv = q[0], q[1:]
+    return v * (q0**2 - qv @ qv) + 2 * qv * (qv @ v) - 2 * q0 * np.cross(qv, v)
+
+
+def test_readme_fmpy_example_runs_as_printed(plant_fmu):
+    readme = (ROOT / "README.md").read_text()
+    block = re.search(r"```python\n(.*?)```", readme, re.S).group(1)
+    import os
+    cwd = os.getcwd()
+    os.chdir(ROOT)
+    try:
+        exec(compile(block, "README.md", "exec"), {})
+    finally:
+        os.chdir(cwd)
+
+
+def test_escape_scenario_captures_and_tows_the_target(plant_dir):
+    """The paper's escaping target (5 mm/s along -y) on the coarse mesh, 20 s."""
+    p = Plant(plant_dir, {**coarse(plant_dir), "target.v0[2]": -0.005})
+    out, _ = run(p, 20.0, loop=PdLoop(p))
+    p.free()
+    t = out["time"]
+    capture = t <= 10.0
+    assert out["contact.points"][capture].max() > 0, "the closing net must touch the target"
+    # enclosed at 20 s: the target's centre lies inside the closed pocket, in the body frame
+    q_sc = np.array([out[f"sc.q[{i}]"][-1] for i in range(1, 5)])
+    rel = np.array([out[f"target.r[{i}]"][-1] - out[f"sc.r[{i}]"][-1] for i in (1, 2, 3)])
+    rb = body_frame(q_sc, rel)
+    y_root, depth = 1.0, 1.0 + 12.0 * math.cos(math.radians(35.4))
+    assert -depth < rb[1] < -y_root, rb
+    frac = (-rb[1] - y_root) / (depth - y_root)
+    r_allowed = 7.552 + (0.6 - 7.552) * frac   # the closed rods' cone at that depth
+    assert math.hypot(rb[0], rb[2]) < r_allowed, (rb, r_allowed)
+    # towed: during 10-20 s the target moves with the spacecraft along +y, not away along -y
+    i10 = np.searchsorted(t, 10.0)
+    dy_sc = out["sc.r[2]"][-1] - out["sc.r[2]"][i10]
+    dy_t = out["target.r[2]"][-1] - out["target.r[2]"][i10]
+    assert 0.8 < dy_sc < 1.2, dy_sc
+    assert dy_t > 0.5 * dy_sc, (dy_t, dy_sc)
+    print(f"escape: contact from t = {t[np.argmax(out['contact.points'] > 0)]:.2f} s, "
+          f"peak contact force {out['contact.force_norm'].max():.1f} N, target in body frame "
+          f"{rb.round(3)}, tow dy sc {dy_sc:.3f} m target {dy_t:.3f} m")
+
+
+@pytest.mark.parametrize("contact", [False, True])
+def test_total_linear_momentum_changes_by_the_input_impulse(plant_dir, contact):
+    """Constant input force and torque on the spacecraft. Without contact the target drifts
+    freely; with contact it starts 0.35 m from a panel moving towards it at 0.5 m/s."""
+    params = dict(coarse(plant_dir))
+    if contact:
+        params.update({"target.r0[1]": 4.5, "target.v0[1]": 0.5})
+    p = Plant(plant_dir, params)
+    force, torque = np.array([30.0, -20.0, 50.0]), np.array([5.0, -3.0, 2.0])
+    p0 = p.vec("momentum.linear")
+    out, _ = run(p, 1.5, h=0.05, force=force, torque=torque)
+    p.free()
+    dp = np.array([out[f"momentum.linear[{i}]"][-1] for i in (1, 2, 3)]) - p0
+    impulse = force * out["time"][-1]
+    assert np.allclose(dp, impulse, rtol=1e-6, atol=1e-6 * np.abs(impulse).max()), (dp, impulse)
+    if contact:
+        assert out["contact.points"].max() > 0, "the target must reach the panel"
+
+
+def test_spin_scenario_runs_and_friction_takes_spin_out_of_the_target(plant_dir):
+    """The paper's spinning target (2 deg/s about y), started next to a panel so that contact
+    comes early: the spin rate falls while the target touches the net."""
+    w0 = math.radians(2.0)
+    p = Plant(plant_dir, {**coarse(plant_dir), "target.w0[2]": w0,
+                          "target.r0[1]": 4.6, "target.v0[1]": 0.2})
+    out, _ = run(p, 6.0, loop=PdLoop(p))
+    p.free()
+    assert out["contact.points"].max() > 0
+    w = np.sqrt(sum(out[f"target.w[{i}]"] ** 2 for i in (1, 2, 3)))
+    assert np.all(np.isfinite(w))
+    assert w[-1] < 0.98 * w0, (w[-1], w0)
+
+
+def test_state_saved_mid_capture_resumes_bit_identically(plant_dir):
+    params = {**coarse(plant_dir), "target.r0[1]": 4.5, "target.v0[1]": 0.5}
+    force, torque = np.array([10.0, 0.0, -5.0]), np.array([1.0, 2.0, -1.0])
+    p = Plant(plant_dir, params)
+    run(p, 0.8, force=force, torque=torque)
+    state = p.s.getFMUstate()
+    first, _ = run(p, 1.2, force=force, torque=torque)
+    p.s.setFMUstate(state)
+    p.t = 0.8
+    again, _ = run(p, 1.2, force=force, torque=torque)
+    blob = p.s.serializeFMUstate(state)
+    other = Plant(plant_dir, params, name="other")
+    other.s.setFMUstate(other.s.deSerializeFMUstate(blob))
+    other.t = 0.8
+    third, _ = run(other, 1.2, force=force, torque=torque)
+    assert first["contact.points"].max() > 0, "the saved state must be mid-contact"
+    for name in SYSTEM_OUTPUTS:
+        assert np.array_equal(first[name], again[name]), name
+        assert np.array_equal(first[name], third[name]), name
+    p.s.freeFMUstate(state)
+    p.free()
+    other.free()
+
+
+BAD_PARAMETERS = [
+    ("sc.mass", -1.0),
+    ("target.mass", 0.0),
+    ("contact.stiffness", -5.0),
+    ("net.n_around", 0),
+    ("target.radius", 9.0),   # larger than the pocket
+    ("sc.inertia[2]", float("nan")),
+]
+
+
+@pytest.mark.parametrize("name,value", BAD_PARAMETERS)
+def test_bad_parameter_is_refused_naming_it(plant_dir, name, value):
+    log = LogCapture()
+    with pytest.raises(FMICallException):
+        Plant(plant_dir, {**coarse(plant_dir), name: value}, log=log)
+    errors = [r["message"] for r in log.records if r["status"] >= 3]
+    assert any(name in (m or "") for m in errors), errors
+
+
+def test_nan_input_is_refused_at_the_step_naming_it(plant_dir):
+    log = LogCapture()
+    p = Plant(plant_dir, coarse(plant_dir), log=log)
+    with pytest.raises(FMICallException):   # refused when set, or at the latest at the step
+        p.apply([0.0, float("nan"), 0.0], [0.0, 0.0, 0.0])
+        p.step(0.05)
+    assert any("force[2]" in (r["message"] or "") for r in log.records if r["status"] >= 3)
+    p.s.freeInstance()
