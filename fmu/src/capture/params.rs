@@ -307,9 +307,15 @@ pub struct SolverParams {
     pub step: f64,
     /// Generalized-alpha spectral radius at infinite frequency rho_inf (-), in [0, 1], 0.7.
     pub rho_inf: f64,
-    /// Newton tolerance on the scaled residual (-), 1e-8.
+    /// Newton tolerance on the scaled residual (-), 1e-8: the largest residual entry and the
+    /// step's linear-momentum defect must be at most this times the impulse scale (the largest
+    /// single term of any row, N s).
     pub newton_tol: f64,
-    /// Newton iterations before a step counts as failed, 60 (modified Newton: cheap iterations).
+    /// Newton increment tolerance (m; rad for rotations), 1e-10: the last Newton correction may
+    /// move no coordinate by more than this (`h |Δu|`).
+    pub newton_dx_tol: f64,
+    /// Newton iterations (residual evaluations) before a step counts as failed, 100 (modified
+    /// Newton: cheap iterations).
     pub max_newton_iter: usize,
     /// Step halvings tried before a communication step is discarded, 6.
     pub max_step_halvings: usize,
@@ -321,7 +327,8 @@ impl Default for SolverParams {
             step: 5e-3,
             rho_inf: 0.7,
             newton_tol: 1e-8,
-            max_newton_iter: 60,
+            newton_dx_tol: 1e-10,
+            max_newton_iter: 100,
             max_step_halvings: 6,
         }
     }
@@ -505,6 +512,7 @@ impl PlantParams {
         }
         ParamError::in_range("solver.rho_inf", s.rho_inf, 0.0, 1.0)?;
         ParamError::positive("solver.newton_tol", s.newton_tol)?;
+        ParamError::positive("solver.newton_dx_tol", s.newton_dx_tol)?;
         if s.max_newton_iter == 0 {
             return Err(ParamError::new("solver.max_newton_iter", "must be >= 1"));
         }

@@ -182,7 +182,30 @@ struct JacobianOrigin {
     state: PlantState,
     h: f64,
     u: Vec<f64>,
+    /// The step's contact approach speeds when it was built.
+    memory: Vec<f64>,
 }
+
+/// The iterate a Newton increment started from.
+struct NewtonBase {
+    u: Vec<f64>,
+    delta: Vec<f64>,
+    /// Residual 2-norm and largest entry at `u`.
+    l2: f64,
+    inf: f64,
+    /// Step fraction taken along `-delta`.
+    alpha: f64,
+    /// Whether `delta` came from a matrix built at `u` (full Newton).
+    fresh: bool,
+}
+
+/// Cost of one factorisation in residual evaluations (2 m mesh: LU about 30 ms, a residual
+/// about 0.5 ms; a fixed figure keeps the solver's decisions deterministic, so a restored FMU
+/// state resumes bit-identically).
+pub const FACTOR_COST_EVALS: f64 = 40.0;
+
+/// Smallest backtracking fraction of a full-Newton step.
+const ALPHA_MIN: f64 = 1.0 / 32.0;
 
 /// A factorised Newton matrix kept for the next steps, with its origin.
 #[derive(Debug, Clone)]
@@ -194,6 +217,8 @@ struct Jacobian {
 /// What one residual evaluation produces.
 struct Evaluation {
     residual: Vec<f64>,
+    /// Impulse scale (N s, N m s): the largest single term of any row.
+    scale: f64,
     end: PlantState,
     outputs: StepOutputs,
 }
@@ -612,6 +637,23 @@ impl Plant {
     }
 
     /// One internal step of `h` (s) from the current state; the state is untouched.
+    ///
+    /// Newton on the coupled residual with a reused factorisation (modified Newton) while it
+    /// contracts fast enough, a fresh one (full Newton, with backtracking) when it does not:
+    ///
+    /// - converged when the largest residual entry and the momentum defect (each component of
+    ///   the sum of all linear-momentum rows, i.e. the step's error in `Δp = h F_in`) are at most
+    ///   `solver.newton_tol` times the impulse scale (the largest single term of any row; at
+    ///   least the roundoff floor `100 eps A11 a h` of the element forces), and the
+    ///   last increment moved no coordinate by more than `solver.newton_dx_tol` (`h |Δu|`, m; rad
+    ///   for the rotations);
+    /// - after a step with a fresh matrix the residual 2-norm must fall (Armijo,
+    ///   `|r(u - α Δ)| ≤ (1 - 1e-4 α) |r(u)|`), else `α` is halved (down to 1/32): the
+    ///   tension-only net law and the contact switch make full Newton cycle otherwise;
+    /// - after a step with a reused matrix that raised the residual, Newton returns to the
+    ///   previous iterate and refactorises there; when it contracts (ratio `ρ`), it refactorises
+    ///   only if the iterations still needed, `ln(tol / |r|) / ln ρ`, would cost more than a
+    ///   factorisation ([`FACTOR_COST_EVALS`] residual evaluations).
     #[allow(clippy::type_complexity)]
     fn try_step(
         &self,
@@ -623,39 +665,63 @@ impl Plant {
         let itg = isc + 6;
         let n = self.unknowns();
         let mut u = vec![0.0; n];
+        // Rows whose sum is the step's linear-momentum defect: free position slots and the two
+        // bodies' linear rows (slave position slots are summed into the spacecraft's).
+        let mut linear_rows = Vec::with_capacity(nf + 6);
         for (slot, role) in self.attach.roles.iter().enumerate() {
             if let SlotRole::Free(k) = *role {
                 u[3 * k..3 * k + 3].copy_from_slice(&s0.v[3 * slot..3 * slot + 3]);
+                if slot % 3 == 0 {
+                    linear_rows.push(3 * k);
+                }
             }
         }
+        linear_rows.push(isc);
+        linear_rows.push(itg);
         u[isc..isc + 3].copy_from_slice(s0.sc.v.as_slice());
         u[isc + 3..isc + 6].copy_from_slice(s0.sc.w.as_slice());
         u[itg..itg + 3].copy_from_slice(s0.target.v.as_slice());
         u[itg + 3..itg + 6].copy_from_slice(s0.target.w.as_slice());
-        let tol = self.params.solver.newton_tol;
+        let rtol = self.params.solver.newton_tol;
+        let dx_tol = self.params.solver.newton_dx_tol;
+        // Roundoff floor of the residual (N s): an element force carries the roundoff of its
+        // strains, eps A11 a per Gauss point; 100 eps A11 a h bounds the sum at a node.
+        let size = self
+            .mesh
+            .tables
+            .iter()
+            .fold(0.0f64, |m, t| m.max(t.a).max(t.b));
+        let floor = 100.0 * f64::EPSILON * self.params.net.membrane_stiffness() * size * h;
+        let mut memory = s0.contact_v0.clone();
         // Modified Newton across steps: start from the last step's matrix if it was built for
         // this step length (the matrix's origin is part of the state, so a restored plant
         // rebuilds the very same factorisation).
         let mut current: Option<Jacobian> =
             self.jacobian.as_ref().filter(|j| j.origin.h == h).cloned();
         let mut factor: Option<Arc<Factorised>> = current.as_ref().map(|j| j.factor.clone());
-        let mut prev = f64::INFINITY;
         let mut factorisations = 0;
         let mut triplets = Vec::new();
+        let mut base: Option<NewtonBase> = None;
+        let mut last_dx = f64::INFINITY;
+        let mut last = (f64::INFINITY, f64::INFINITY);
         let trace = std::env::var_os("NETPOCKET_TRACE").is_some();
         for iter in 0..self.params.solver.max_newton_iter {
-            let refactor = factor.is_none();
-            triplets.clear();
             let clock = std::time::Instant::now();
-            let ev = self.evaluate(s0, h, &u, if refactor { Some(&mut triplets) } else { None });
-            // NaN-aware: f64::max would drop a NaN and call a broken step converged.
-            let norm = ev.residual.iter().fold(0.0f64, |m, r| {
-                if r.is_finite() {
-                    m.max(r.abs())
-                } else {
-                    f64::INFINITY
-                }
-            });
+            let ev = self.evaluate(s0, h, &u, &mut memory, None);
+            let inf = inf_norm(&ev.residual);
+            let mut defect = Vector3::zeros();
+            for &row in &linear_rows {
+                defect +=
+                    Vector3::new(ev.residual[row], ev.residual[row + 1], ev.residual[row + 2]);
+            }
+            let defect = defect.amax();
+            let l2 = if inf.is_finite() {
+                ev.residual.iter().map(|r| r * r).sum::<f64>().sqrt()
+            } else {
+                f64::INFINITY
+            };
+            let tol = (rtol * ev.scale).max(floor);
+            last = (inf, tol);
             if trace {
                 let arg = ev
                     .residual
@@ -663,32 +729,69 @@ impl Plant {
                     .enumerate()
                     .fold(
                         (0, 0.0f64),
-                        |m, (i, r)| if r.abs() > m.1 { (i, r.abs()) } else { m },
+                        |m, (i, r)| {
+                            if r.abs() > m.1 {
+                                (i, r.abs())
+                            } else {
+                                m
+                            }
+                        },
                     );
                 eprintln!(
-                    "t {:.4} h {h:.2e} it {iter} |r| {norm:.3e} at {} of {n} eval {:?} trip {}",
+                    "t {:.4} h {h:.2e} it {iter} |r| {inf:.3e} at {} of {n} tol {tol:.2e} dp {defect:.2e} dx {last_dx:.2e} eval {:?}",
                     s0.t,
                     arg.0,
                     clock.elapsed(),
-                    triplets.len()
                 );
             }
-            if !norm.is_finite() {
-                return Err(format!("newton: non-finite residual at iteration {iter}"));
-            }
-            if norm <= tol {
+            if inf <= tol && defect <= tol && (last_dx <= dx_tol || inf == 0.0) {
                 self.contact.check_penetration(&ev.outputs.contact)?;
                 return Ok((
                     ev.end,
                     ev.outputs,
                     iter as u64,
                     factorisations,
-                    norm,
+                    inf,
                     current,
                 ));
             }
+            let mut refactor = factor.is_none();
+            if let Some(b) = &mut base {
+                if b.fresh && !(l2 <= (1.0 - 1e-4 * b.alpha) * b.l2) && b.alpha > ALPHA_MIN {
+                    // Backtrack along the full-Newton direction.
+                    b.alpha *= 0.5;
+                    for ((ui, bi), d) in u.iter_mut().zip(&b.u).zip(&b.delta) {
+                        *ui = bi - b.alpha * d;
+                    }
+                    last_dx = f64::INFINITY;
+                    continue;
+                }
+                if !b.fresh && !(l2 <= b.l2) {
+                    // The reused matrix made it worse: back to the previous iterate, fresh matrix.
+                    u.copy_from_slice(&b.u);
+                    refactor = true;
+                } else {
+                    let rho = inf / b.inf;
+                    let needed = if rho < 1.0 {
+                        (tol.max(f64::MIN_POSITIVE) / inf).ln() / rho.ln()
+                    } else {
+                        f64::INFINITY
+                    };
+                    refactor |= needed > FACTOR_COST_EVALS;
+                }
+            }
+            if !inf.is_finite() && !refactor {
+                return Err(format!("newton: non-finite residual at iteration {iter}"));
+            }
+            let mut residual = ev.residual;
             if refactor {
                 let clock = std::time::Instant::now();
+                triplets.clear();
+                let ev = self.evaluate(s0, h, &u, &mut memory, Some(&mut triplets));
+                if !inf_norm(&ev.residual).is_finite() {
+                    return Err(format!("newton: non-finite residual at iteration {iter}"));
+                }
+                residual = ev.residual;
                 let f = Arc::new(Factorised::new(n, &triplets, &self.symbolic)?);
                 factor = Some(f.clone());
                 current = Some(Jacobian {
@@ -697,39 +800,55 @@ impl Plant {
                         state: s0.clone(),
                         h,
                         u: u.clone(),
+                        memory: memory.clone(),
                     },
                 });
                 factorisations += 1;
                 if trace {
-                    eprintln!("  factor {:?}", clock.elapsed());
+                    eprintln!("  factor {:?} trip {}", clock.elapsed(), triplets.len());
                 }
             }
-            let mut delta = ev.residual;
+            let (inf_b, l2_b) = if refactor {
+                let i = inf_norm(&residual);
+                (i, residual.iter().map(|r| r * r).sum::<f64>().sqrt())
+            } else {
+                (inf, l2)
+            };
+            let mut delta = residual;
             factor
                 .as_ref()
                 .expect("factorised above")
                 .solve(&mut delta)?;
+            let base_u = u.clone();
             for (ui, d) in u.iter_mut().zip(&delta) {
                 *ui -= d;
             }
-            // Modified Newton: keep the factorisation while the residual falls fast.
-            if norm > 0.9 * prev {
-                factor = None;
-            }
-            prev = norm;
+            last_dx = h * inf_norm(&delta);
+            base = Some(NewtonBase {
+                u: base_u,
+                delta,
+                l2: l2_b,
+                inf: inf_b,
+                alpha: 1.0,
+                fresh: refactor,
+            });
         }
         Err(format!(
-            "newton: no convergence in {} iterations (residual {prev:.3e} N s above {tol:.1e})",
-            self.params.solver.max_newton_iter
+            "newton: no convergence in {} iterations (residual {:.3e} above {:.3e} = solver.newton_tol x impulse scale)",
+            self.params.solver.max_newton_iter, last.0, last.1
         ))
     }
 
     /// Residual of the coupled step at unknowns `u` and, if asked, the matrix triplets.
+    ///
+    /// `memory`: the step's contact approach speeds (see [`ContactModel::apply`]), filled in
+    /// for points met for the first time in this step.
     fn evaluate(
         &self,
         s0: &PlantState,
         h: f64,
         u: &[f64],
+        memory: &mut [f64],
         mut jac: Option<&mut Vec<(usize, usize, f64)>>,
     ) -> Evaluation {
         let th = self.theta;
@@ -780,6 +899,8 @@ impl Plant {
 
         // Net rows over every slot: M dv + h Q(x_θ, v_θ) - h F.
         let mut r_net = self.mass_times(&dv);
+        // Impulse scale (N s): the largest term entering any row.
+        let mut scale = inf_norm(&r_net);
         let rho = self.material.areal_density();
         let beta = self.params.net.rayleigh_beta;
         let maps: Option<Vec<SlotMap>> = jac.as_ref().map(|_| {
@@ -840,6 +961,7 @@ impl Plant {
                 let g = 9 * me.nodes[a / 3] + 3 * (a % 3);
                 for c in 0..3 {
                     r_net[g + c] += h * f[3 * a + c];
+                    scale = scale.max(h * f[3 * a + c].abs());
                 }
             }
         }
@@ -854,14 +976,14 @@ impl Plant {
         let mut outputs = StepOutputs::default();
         let mut target_force = Vector3::zeros();
         let mut target_torque_body = Vector3::zeros();
-        let mut contact_v0 = s0.contact_v0.clone();
+        let mut contact_v0 = vec![0.0; s0.contact_v0.len()];
         let mut contact_pairs: Vec<(Vector3<f64>, Vector3<f64>)> = Vec::new();
-        self.contact.apply(
+        let f_contact = self.contact.apply(
             &self.mesh,
             &xt,
             &vt,
             &tgt,
-            &s0.contact_v0,
+            memory,
             &mut contact_v0,
             h,
             th,
@@ -880,6 +1002,7 @@ impl Plant {
             &mut outputs.contact,
             &mut contact_pairs,
         );
+        scale = scale.max(h * f_contact);
 
         // Winch line on the mouth edge.
         if let Some((nodes, line)) = &self.winch {
@@ -898,6 +1021,7 @@ impl Plant {
                 for c in 0..3 {
                     r_net[9 * k + c] -= h * lf.forces[j][c];
                 }
+                scale = scale.max(h * lf.forces[j].norm());
             }
             if let (Some(trip), Some(maps)) = (jac.as_deref_mut(), maps.as_ref()) {
                 line.jacobians(tt, &r, &v, |j, i, dk, dc| {
@@ -939,6 +1063,18 @@ impl Plant {
         let tr = jt * (tg1.w - s0.target.w) + h * wtt.cross(&(jt * wtt)) - h * target_torque_body;
         res[itg..itg + 3].copy_from_slice(tl.as_slice());
         res[itg + 3..itg + 6].copy_from_slice(tr.as_slice());
+        for part in [
+            m * (sc1.v - s0.sc.v),
+            h * s0.force,
+            j * (sc1.w - s0.sc.w),
+            h * s0.torque,
+            h * wt.cross(&(j * wt)),
+            mt * (tg1.v - s0.target.v),
+            jt * (tg1.w - s0.target.w),
+            h * wtt.cross(&(jt * wtt)),
+        ] {
+            scale = scale.max(part.amax());
+        }
         if let Some(trip) = jac {
             for i in 0..3 {
                 trip.push((isc + i, isc + i, m));
@@ -967,6 +1103,7 @@ impl Plant {
         };
         Evaluation {
             residual: res,
+            scale,
             end,
             outputs,
         }
@@ -1006,6 +1143,7 @@ impl Plant {
             write_dynamic(&j.origin.state, w);
             w.f64(j.origin.h);
             w.f64s(&j.origin.u);
+            w.f64s(&j.origin.memory);
         }
     }
 
@@ -1057,11 +1195,12 @@ impl Plant {
             let h = r.f64("newton matrix step")?;
             let n = self.unknowns();
             let u = r.f64s("newton matrix unknowns", n)?;
-            if u.len() != n || h.is_nan() || h <= 0.0 {
+            let memory = r.f64s("newton matrix contact memory", points)?;
+            if u.len() != n || memory.len() != points || h.is_nan() || h <= 0.0 {
                 return Err("FMU state: newton matrix origin of the wrong size".into());
             }
             let mut trip = Vec::new();
-            self.evaluate(&origin_state, h, &u, Some(&mut trip));
+            self.evaluate(&origin_state, h, &u, &mut memory.clone(), Some(&mut trip));
             let factor = Arc::new(Factorised::new(n, &trip, &self.symbolic)?);
             Some(Jacobian {
                 factor,
@@ -1069,6 +1208,7 @@ impl Plant {
                     state: origin_state,
                     h,
                     u,
+                    memory,
                 },
             })
         } else {
@@ -1129,7 +1269,18 @@ fn read_dynamic(r: &mut StateReader, dofs: usize, points: usize) -> Result<Plant
 }
 
 /// Version of the byte layout of [`Plant::write_state`].
-pub const STATE_VERSION: u64 = 1;
+pub const STATE_VERSION: u64 = 2;
+
+/// Largest absolute entry; infinite if any entry is not finite (f64::max would drop a NaN).
+fn inf_norm(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |m, r| {
+        if r.is_finite() {
+            m.max(r.abs())
+        } else {
+            f64::INFINITY
+        }
+    })
+}
 
 /// Pushes `G_aᵀ B G_b` for the 3x3 block `B` between slots a and b.
 fn push_block(trip: &mut Vec<(usize, usize, f64)>, a: &SlotMap, b: &SlotMap, blk: &Matrix3<f64>) {

@@ -5,7 +5,12 @@
 //! crate::contact::shape. The force `F` on a net point at `p = S(xi, eta) e` enters the net as
 //! the generalised force `Sᵀ F` and the target as `-F` at `p` (equal and opposite: linear
 //! momentum is untouched). The approach speed `v0` of each point is remembered from its first
-//! touch until it separates (state of the FMU).
+//! touch until it separates (state of the FMU). Within a step it is frozen at the first Newton
+//! iterate that finds the point inside the target (the step's `memory`, seeded with the
+//! committed values): re-reading it from later iterates would make it a hidden function of the
+//! unknowns that the Newton matrix does not see, and Newton stalls (contact::coupling's finding).
+//! Friction uses the smooth tanh regularisation: the linear one's kink at `|v_t| = v_s` made
+//! full Newton cycle between two iterates when many net points slide at about `v_s`.
 
 use nalgebra::{Matrix3, SMatrix, Vector3};
 
@@ -90,7 +95,7 @@ impl ContactModel {
         let friction = Friction {
             coefficient: params.friction,
             slip_speed: params.stick_speed,
-            regularisation: Regularisation::Linear,
+            regularisation: Regularisation::Tanh,
         };
         let shape = match *shape {
             TargetShape::Sphere { radius } => ContactShape::sphere(radius),
@@ -154,6 +159,12 @@ impl ContactModel {
     /// `target_force`/`target_torque`, the summary, the (point, force-on-net) pairs, and, with
     /// `jac`, the matrix of the residual rows (`-h Sᵀ F` for the net, `+h F` and
     /// `h [rho]x Rᵀ F` for the target).
+    ///
+    /// `memory`: the step's approach speeds (m/s, 0 = none yet), seeded with the committed ones;
+    /// a point found inside for the first time gets its current approach speed (floored at the
+    /// law's minimum) written there and keeps it for the rest of the step. `memory_out`: the
+    /// speeds of the points in contact at this evaluation (0 elsewhere), the end state's memory.
+    /// Returns the largest force magnitude met (N), for the Newton scale.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn apply(
         &self,
@@ -161,7 +172,7 @@ impl ContactModel {
         x: &[f64],
         v: &[f64],
         target: &BodyState,
-        memory_in: &[f64],
+        memory: &mut [f64],
         memory_out: &mut [f64],
         h: f64,
         theta: f64,
@@ -172,7 +183,8 @@ impl ContactModel {
         target_torque: &mut Vector3<f64>,
         summary: &mut ContactSummary,
         pairs: &mut Vec<(Vector3<f64>, Vector3<f64>)>,
-    ) {
+    ) -> f64 {
+        let mut largest: f64 = 0.0;
         for m in memory_out.iter_mut() {
             *m = 0.0;
         }
@@ -232,10 +244,12 @@ impl ContactModel {
                 let v_rel = pv - surf_v;
                 let rate = -n.dot(&v_rel);
                 let id = el * self.per_element + ip;
-                let v0 = if memory_in[id] > 0.0 {
-                    memory_in[id]
+                let v0 = if memory[id] > 0.0 {
+                    memory[id]
                 } else {
-                    rate.max(self.law.min_approach_speed)
+                    let v0 = rate.max(self.law.min_approach_speed);
+                    memory[id] = v0;
+                    v0
                 };
                 memory_out[id] = v0;
                 let nf = self.law.force(probe.penetration, rate, v0);
@@ -243,6 +257,7 @@ impl ContactModel {
                 let slip = proj * v_rel;
                 let fr = self.friction.force(nf.force, &slip);
                 let f = nf.force * n + fr.force;
+                largest = largest.max(f.norm());
                 summary.points += 1;
                 summary.max_penetration = summary.max_penetration.max(probe.penetration);
                 summary.normal_sum += nf.force;
@@ -288,5 +303,6 @@ impl ContactModel {
                 push_block(trip, &tmap_w, &tmap_w, &(h * trq * dw));
             }
         }
+        largest
     }
 }
