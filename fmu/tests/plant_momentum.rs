@@ -36,3 +36,51 @@ fn linear_momentum_changes_by_the_input_impulse_without_contact() {
     // The closing rods pull on the spacecraft: the net's force on it is not zero.
     assert!(plant.outputs().net_force_on_sc.norm() > 0.0);
 }
+
+/// The target thrown at 0.2 m/s into the open pocket's +x panel (its face at the ring's inradius
+/// 6.98 m; the sphere starts 2 cm clear), with a constant input force on the spacecraft: the
+/// net-target contact forces are internal, so the total linear momentum still changes by exactly
+/// the input impulse.
+#[test]
+fn linear_momentum_changes_by_the_input_impulse_through_contact() {
+    let base = coarse();
+    let radius = base.target.shape.bounding_radius();
+    let face = base.rods.inradius();
+    let mut plant = Plant::new(PlantParams {
+        target: netpocket::capture::params::TargetParams {
+            r0: [face - radius - 0.02, -7.0, 0.0],
+            v0: [0.2, 0.0, 0.0],
+            ..base.target.clone()
+        },
+        ..base
+    })
+    .unwrap();
+    let p0 = plant.linear_momentum();
+    let f = Vector3::new(20.0, -40.0, 15.0);
+    plant.set_inputs(f, Vector3::zeros()).unwrap();
+    let (mut max_points, mut max_force) = (0, 0.0f64);
+    let mut t = 0.0;
+    while t < 0.6 - 1e-9 {
+        t += 0.05;
+        plant.step_to(t).unwrap();
+        let c = &plant.outputs().contact;
+        max_points = max_points.max(c.points);
+        max_force = max_force.max(c.force.norm());
+    }
+    let dp = plant.linear_momentum() - p0;
+    let impulse = 0.6 * f;
+    let err = (dp - impulse).norm() / impulse.norm();
+    println!(
+        "contact: up to {max_points} points, {max_force:.1} N; target v {:?}; dp {dp:?} impulse {impulse:?} rel err {err:.3e} stats {:?}",
+        plant.state().target.v.as_slice(),
+        plant.stats()
+    );
+    assert!(max_points > 0, "the target never touched the net");
+    // The slack panel gives way, but it pushes back: the target has slowed.
+    assert!(
+        plant.state().target.v.x < 0.2 - 1e-3,
+        "target not slowed: {:?}",
+        plant.state().target.v
+    );
+    assert!(err < 1e-6, "relative momentum error {err:.3e}");
+}
