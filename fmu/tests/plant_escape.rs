@@ -45,7 +45,7 @@ fn run(plant: &mut Plant, t_end: f64, dt: f64, mut each: impl FnMut(&Plant)) {
 }
 
 #[test]
-#[ignore = "does not pass yet: Newton stalls between 6 and 7 s (before the first net-target contact) and the run falls to tiny retried steps; see the issue 6 report"]
+#[ignore = "does not pass yet (issue 6): the Newton stall at the first contact (6.05 s) is fixed, but with the default compression fraction 1e-2 the folded net stores ~10 kJ and throws the target out at 3 m/s, then the spacecraft attitude diverges near 6.7 s; with 0 the run stays sane to 8 s at ~30 s wall per simulated second; see the report"]
 fn escape_target_is_captured_enclosed_and_towed() {
     let mut plant = Plant::new(coarse()).unwrap();
     let mut first_contact = None;
