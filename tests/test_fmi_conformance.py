@@ -35,13 +35,17 @@ def slave(fmu_dir: pathlib.Path, guid: str | None = None, name: str = "instance"
 
 
 def started(fmu_dir, log: LogCapture, name="instance", start=None) -> FMU2Slave:
-    """An instance in step mode, with optional start values {name: value} for Reals."""
+    """An instance in step mode, with optional start values {name: value} (Real or Integer)."""
     s = slave(fmu_dir, name=name)
     s.instantiate(callbacks=log.callbacks, loggingOn=True)
     vrs = value_references(fmu_dir)
+    types = {v.name: v.type for v in read_model_description(str(fmu_dir)).modelVariables}
     s.setupExperiment(startTime=0.0)
     for k, v in (start or {}).items():
-        s.setReal([vrs[k]], [v])
+        if types[k] == "Integer":
+            s.setInteger([vrs[k]], [int(v)])
+        else:
+            s.setReal([vrs[k]], [v])
     s.enterInitializationMode()
     s.exitInitializationMode()
     return s
@@ -105,31 +109,31 @@ def test_guids_differ_between_the_two_fmus(plant_fmu, controller_fmu):
 # ---------------------------------------------------------------- closed form through fmpy
 
 
-def test_rigid_body_under_constant_torque_and_force_matches_closed_form(plant_dir, log_capture):
-    """Torque about the principal z axis from rest: w_z = tau t / J_z, rotation angle
-    tau t^2 / (2 J_z); constant inertial force: r = F t^2 / (2 m). Exact for this motion."""
+def test_whole_plant_under_constant_torque_and_force_matches_closed_form(plant_dir, log_capture):
+    """The free-flying system (spacecraft, rods, net, target; no contact in 1 s) under a
+    constant force along the pocket axis y and a constant body torque about y. Closed forms:
+    total linear momentum p(t) = p0 + F t (the coupled step is momentum-exact); by the
+    pocket's eightfold symmetry about y the motion stays a rotation about y and a translation
+    along y, so the moment of F about the origin vanishes and L_y(t) = L_y0 + tau_y t, with
+    L_x = L_z = 0. The theta-method (theta = 1/(1 + rho_inf) = 0.56) is not exactly
+    angular-momentum conserving: measured 5.7e-5 relative on L_y, asserted 1e-4."""
     vrs = value_references(plant_dir)
-    md = read_model_description(str(plant_dir))
-    start = {v.name: float(v.start) for v in md.modelVariables
-             if v.causality == "parameter" and v.type == "Real" and v.start is not None}
-    mass, jz = start["sc.mass"], start["sc.inertia[3]"]
-    tau, force = 25.0, (3.0, -12.0, 5.0)
-    s = started(plant_dir, log_capture)
-    s.setReal([vrs["torque[3]"]], [tau])
-    s.setReal([vrs[f"force[{i}]"] for i in (1, 2, 3)], list(force))
-    t, h = 0.0, 0.1
-    outs = [vrs[n] for n in ("sc.q[1]", "sc.q[4]", "sc.w[3]", "sc.r[1]", "sc.r[2]", "sc.r[3]")]
-    for _ in range(30):
+    tau, force = 30.0, 40.0
+    s = started(plant_dir, log_capture, start={"net.n_around": 3, "net.n_along": 6})
+    lin = [vrs[f"momentum.linear[{i}]"] for i in (1, 2, 3)]
+    ang = [vrs[f"momentum.angular[{i}]"] for i in (1, 2, 3)]
+    p0, l0 = np.array(s.getReal(lin)), np.array(s.getReal(ang))
+    s.setReal([vrs["torque[2]"], vrs["force[2]"]], [tau, force])
+    t, h = 0.0, 0.05
+    for _ in range(20):
         s.doStep(t, h)
         t += h
-    q0, q3, wz, rx, ry, rz = s.getReal(outs)
-    r0 = [start.get(f"sc.r0[{i}]", 0.0) for i in (1, 2, 3)]
-    angle = tau * t**2 / (2 * jz)
-    assert wz == pytest.approx(tau * t / jz, rel=1e-9)
-    assert q0 == pytest.approx(np.cos(angle / 2), abs=1e-9)
-    assert q3 == pytest.approx(np.sin(angle / 2), rel=1e-7)
-    for r, r_init, f in zip((rx, ry, rz), r0, force):
-        assert r == pytest.approx(r_init + f * t**2 / (2 * mass), rel=1e-9, abs=1e-12)
+    p, angular = np.array(s.getReal(lin)), np.array(s.getReal(ang))
+    assert p == pytest.approx(p0 + np.array([0.0, force * t, 0.0]), rel=1e-9, abs=1e-9)
+    assert angular[1] - l0[1] == pytest.approx(tau * t, rel=1e-4)
+    assert np.abs(angular[[0, 2]]).max() < 1e-9 * tau * t
+    w = s.getReal([vrs[f"sc.w[{i}]"] for i in (1, 2, 3)])
+    assert w[1] > 0 and abs(w[0]) < 1e-12 and abs(w[2]) < 1e-12
     s.terminate()
     s.freeInstance()
 
