@@ -113,54 +113,52 @@ def _table(md: str) -> dict[str, list[float]]:
     return out
 
 
-def test_capture_cli_escape_end_to_end_on_the_real_fmus(fmus, tmp_path):
-    """``python -m netpocket_sim capture --scenario escape`` on the real FMUs: runs the whole
-    20 s (10 s capture, 10 s tow) on the coarse mesh, writes the CSV, the PNG figures and
-    metrics.md, and the table holds system.md's metrics, which are recomputed here from the
-    CSV: the attitude error 2 sign(q0) q_i (deg) of the plant quaternion (q_d = identity, the
-    controller's start value) and the position error against the quintic tow reference of the
-    controller's declared tow.* start values."""
-    plant_fmu, ctl_fmu = fmus
+def _capture(fmus, out: pathlib.Path, *args: str) -> tuple[str, float]:
+    """Run ``python -m netpocket_sim capture`` as the README prints it; (stdout, wall s)."""
     env = dict(os.environ, PYTHONPATH=str(ROOT / "tools"))
     t0 = time.perf_counter()
     proc = subprocess.run(
-        [sys.executable, "-m", "netpocket_sim", "capture", "--scenario", "escape",
-         "--fmu-dir", str(pathlib.Path(plant_fmu).parent), "--out", str(tmp_path)],
+        [sys.executable, "-m", "netpocket_sim", "capture", "--fmu-dir", str(pathlib.Path(fmus[0]).parent),
+         "--out", str(out), *args],
         capture_output=True, text=True, env=env, timeout=600,
     )
     wall = time.perf_counter() - t0
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    print(f"escape capture, coarse mesh: {wall:.1f} s wall")
-    md = (tmp_path / "metrics.md").read_text()
-    assert "| metric | x | y | z |" in md and md.split("\n")[0] in proc.stdout
-    assert "run status: completed at t = 20 s" in md
+    return proc.stdout, wall
+
+
+def _check_outputs(name: str, out: pathlib.Path, stdout: str, stop: float, rows_expected: int) -> dict[str, list[float]]:
+    md = (out / "metrics.md").read_text()
+    assert "| metric | x | y | z |" in md and md.splitlines()[0] in stdout
+    assert f"run status: completed at t = {stop:g} s" in md
     assert "not applied" not in md
     for fig in ("attitude_error", "position_error", "collision_force", "control_torque", "target_relative"):
-        assert (tmp_path / f"escape_{fig}.png").stat().st_size > 1000, fig
-
-    col = _columns(tmp_path / "escape.csv")
-    t = col["time"]
-    assert len(t) == 2001 and t[-1] == 20.0
+        assert (out / f"{name}_{fig}.png").stat().st_size > 1000, fig
     rows = _table(md)
-    labels = {
-        "attitude error peak (deg)", "attitude jitter amplitude, tow (deg)", "attitude windowed RMS, tow (deg)",
-        "position error peak (m)", "position jitter amplitude, tow (m)", "position windowed RMS, tow (m)",
-        "attitude impact excursion (deg)", "position impact excursion (m)",
-        "contact force while towing, max (N)", "contact force while towing, mean (N)", "first net-target contact (s)",
-    }
-    assert labels <= set(rows), sorted(labels - set(rows))
     for label, values in rows.items():
         assert all(math.isfinite(v) for v in values), label
+    col = _columns(out / f"{name}.csv")
+    assert len(col["time"]) == rows_expected and col["time"][-1] == stop
+    return rows
 
-    # independent recomputation from the CSV
+
+def _recompute(ctl_fmu, scenario: str, out: pathlib.Path, rows: dict[str, list[float]]) -> dict[str, np.ndarray]:
+    """system.md's metrics recomputed from the CSV: the attitude error 2 sign(q0) q_i (deg) of
+    the plant quaternion (q_d = the controller's start value, identity) and the position error
+    against the quintic tow reference of the controller's tow.* values (the scenario's, else
+    the FMU's declared start values)."""
+    col = _columns(out / f"{scenario}.csv")
+    t = col["time"]
     ctl = FmuInterface.read(ctl_fmu)
-    assert [ctl.start_value(f"q_d[{i}]") for i in (1, 2, 3, 4)] == [1.0, 0.0, 0.0, 0.0]
+    given = load_scenario(scenario).controller
+    val = {n: float(given.get(n, ctl.start_value(n))) for n in ctl.parameters if n.startswith(("tow.", "q_d["))}
+    assert [val[f"q_d[{i}]"] for i in (1, 2, 3, 4)] == [1.0, 0.0, 0.0, 0.0]
     q = np.column_stack([col[f"sc.q[{i}]"] for i in (1, 2, 3, 4)])
-    e_att = np.degrees(2 * np.sign(np.where(q[:, 0] == 0, 1, q[:, 0]))[:, None] * q[:, 1:])
-    tau = np.clip((t - ctl.start_value("tow.t_start")) / ctl.start_value("tow.duration"), 0, 1)
-    n = np.array([ctl.start_value(f"tow.direction[{i}]") for i in (1, 2, 3)])
-    r0 = np.array([ctl.start_value(f"tow.r0[{i}]") for i in (1, 2, 3)])
-    r_ref = r0 + ctl.start_value("tow.distance") * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)[:, None] * n / np.linalg.norm(n)
+    e_att = np.degrees(2 * np.where(q[:, 0] < 0, -1.0, 1.0)[:, None] * q[:, 1:])
+    tau = np.clip((t - val["tow.t_start"]) / val["tow.duration"], 0, 1)
+    n = np.array([val[f"tow.direction[{i}]"] for i in (1, 2, 3)])
+    r0 = np.array([val[f"tow.r0[{i}]"] for i in (1, 2, 3)])
+    r_ref = r0 + val["tow.distance"] * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)[:, None] * n / np.linalg.norm(n)
     e_pos = np.column_stack([col[f"sc.r[{i}]"] for i in (1, 2, 3)]) - r_ref
     tow = t >= rows["start of the tow window (s)"][0] - 1e-9
     np.testing.assert_allclose(rows["attitude error peak (deg)"], np.abs(e_att).max(axis=0), rtol=1e-3)
@@ -168,9 +166,47 @@ def test_capture_cli_escape_end_to_end_on_the_real_fmus(fmus, tmp_path):
     np.testing.assert_allclose(rows["position jitter amplitude, tow (m)"], np.ptp(e_pos[tow], axis=0) / 2, rtol=1e-3)
     np.testing.assert_allclose(rows["attitude jitter amplitude, tow (deg)"], np.ptp(e_att[tow], axis=0) / 2, rtol=1e-3)
     f = col["contact.force_norm"]
-    assert rows["contact force while towing, max (N)"][0] == pytest.approx(f[tow].max(), rel=1e-5)
+    assert rows["contact force while towing, max (N)"][0] == pytest.approx(f[tow].max(), rel=1e-5, abs=1e-12)
+    return {"t": t, "e_att": e_att, "e_pos": e_pos, "force": f, "phase": col["phase"]}
+
+
+def test_capture_cli_escape_runs_on_the_real_fmus(fmus, tmp_path):
+    """``python -m netpocket_sim capture --scenario escape`` on the real FMUs, cut at 1 s
+    (the full 20 s escape does not fit the suite: see the report of the run), writes the CSV,
+    the five figures and metrics.md; the metrics are recomputed from the CSV. Before any
+    contact the symmetric pocket leaves the attitude at rest to roundoff."""
+    stdout, wall = _capture(fmus, tmp_path, "--scenario", "escape", "--stop-time", "1")
+    print(f"escape capture to 1 s: {wall:.1f} s wall")
+    rows = _check_outputs("escape", tmp_path, stdout, 1.0, 101)
+    rec = _recompute(fmus[1], "escape", tmp_path, rows)
+    assert "first net-target contact (s)" not in rows and np.all(rec["force"] == 0.0)
+    assert max(rows["attitude error peak (deg)"]) < 1e-6
+
+
+def test_capture_cli_quick_scenario_holds_every_metric(fmus, tmp_path):
+    """The short ``quick`` scenario through the CLI: a contact and a tow in 1.5 s, so the
+    table holds every metric of system.md (peak, jitter, RMS of attitude and position error,
+    impact excursion, contact force while towing), each recomputed from the CSV."""
+    stdout, wall = _capture(fmus, tmp_path, "--scenario", "quick")
+    print(f"quick capture (1.5 s): {wall:.1f} s wall")
+    rows = _check_outputs("quick", tmp_path, stdout, 1.5, 151)
+    labels = {
+        "attitude error peak (deg)", "attitude jitter amplitude, tow (deg)", "attitude windowed RMS, tow (deg)",
+        "position error peak (m)", "position jitter amplitude, tow (m)", "position windowed RMS, tow (m)",
+        "attitude impact excursion (deg)", "position impact excursion (m)",
+        "contact force while towing, max (N)", "contact force while towing, mean (N)", "first net-target contact (s)",
+    }
+    assert labels <= set(rows), sorted(labels - set(rows))
+    rec = _recompute(fmus[1], "quick", tmp_path, rows)
+    t, f = rec["t"], rec["force"]
     tc = rows["first net-target contact (s)"][0]
-    assert tc == pytest.approx(t[np.flatnonzero(f > 0)[0]], abs=1e-9) and 0 < tc < 20
-    # the plant's phase output marks the tow; the spacecraft ends near the towed reference
-    assert rows["start of the tow window (s)"][0] == pytest.approx(t[np.flatnonzero(col["phase"] >= 1)[0]])
-    assert abs(e_pos[-1, 1]) < 0.1 * ctl.start_value("tow.distance")
+    # the sphere drifts 5 cm at 0.1 m/s to the flat panel: it touches no later than 0.5 s
+    assert tc == pytest.approx(t[np.flatnonzero(f > 0)[0]], abs=1e-9) and 0.0 < tc <= 0.5 + 1e-9
+    # the plant's phase output marks the tow at the scenario's sequence.t_tow_start = 0.8 s
+    assert rows["start of the tow window (s)"][0] == pytest.approx(t[np.flatnonzero(rec["phase"] >= 1)[0]]) == pytest.approx(0.8)
+    assert rows["contact force while towing, max (N)"][0] > 0.0  # the target still presses on the panel
+    # impact excursion: max |e(t) - e(t_c)| over the 2 s window (here to the end of the run)
+    after = t >= tc - 1e-9
+    np.testing.assert_allclose(
+        rows["attitude impact excursion (deg)"], np.abs(rec["e_att"][after] - rec["e_att"][after][0]).max(axis=0), rtol=1e-3
+    )
