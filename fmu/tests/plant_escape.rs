@@ -122,7 +122,7 @@ fn state_saved_mid_capture_resumes_bit_identically() {
     let mut w = StateWriter::default();
     a.write_state(&mut w);
     let mut b = Plant::new(a.params.clone()).unwrap();
-    b.read_state(&mut w.bytes.clone()).unwrap();
+    b.read_state(&w.bytes).unwrap();
     run(&mut a, 1.5, 0.1, |_| {});
     run(&mut b, 1.5, 0.1, |_| {});
     assert_eq!(a.state(), b.state());

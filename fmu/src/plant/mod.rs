@@ -757,7 +757,10 @@ impl Plant {
             }
             let mut refactor = factor.is_none();
             if let Some(b) = &mut base {
-                if b.fresh && !(l2 <= (1.0 - 1e-4 * b.alpha) * b.l2) && b.alpha > ALPHA_MIN {
+                // NaN-explicit: a non-finite residual counts as no decrease.
+                let sufficient = l2 <= (1.0 - 1e-4 * b.alpha) * b.l2;
+                let decreased = l2 <= b.l2;
+                if b.fresh && !sufficient && b.alpha > ALPHA_MIN {
                     // Backtrack along the full-Newton direction.
                     b.alpha *= 0.5;
                     for ((ui, bi), d) in u.iter_mut().zip(&b.u).zip(&b.delta) {
@@ -766,7 +769,7 @@ impl Plant {
                     last_dx = f64::INFINITY;
                     continue;
                 }
-                if !b.fresh && !(l2 <= b.l2) {
+                if !b.fresh && !decreased {
                     // The reused matrix made it worse: back to the previous iterate, fresh matrix.
                     u.copy_from_slice(&b.u);
                     refactor = true;
