@@ -200,8 +200,9 @@ def test_capture_cli_quick_scenario_holds_every_metric(fmus, tmp_path):
     rec = _recompute(fmus[1], "quick", tmp_path, rows)
     t, f = rec["t"], rec["force"]
     tc = rows["first net-target contact (s)"][0]
-    # the sphere drifts 5 cm at 0.1 m/s to the flat panel: it touches no later than 0.5 s
-    assert tc == pytest.approx(t[np.flatnonzero(f > 0)[0]], abs=1e-9) and 0.0 < tc <= 0.5 + 1e-9
+    # the sphere drifts 5 cm at 0.1 m/s to the panel: contact after about 0.5 s, within the
+    # net's own motion while the rods start closing (measured 0.45 s; bracketed at +-50 %)
+    assert tc == pytest.approx(t[np.flatnonzero(f > 0)[0]], abs=1e-9) and 0.25 <= tc <= 0.75
     # the plant's phase output marks the tow at the scenario's sequence.t_tow_start = 0.8 s
     assert rows["start of the tow window (s)"][0] == pytest.approx(t[np.flatnonzero(rec["phase"] >= 1)[0]]) == pytest.approx(0.8)
     assert rows["contact force while towing, max (N)"][0] > 0.0  # the target still presses on the panel

@@ -3,8 +3,8 @@ dask LocalCluster (2 worker processes); a failing run is recorded and the sweep 
 
 The grid of initial tilts, whose attitude peak has a closed form, runs on the stand-in
 rigid-body plant of ``standins.py`` under the REAL AttitudeController in mode 0 (PD). A short
-sweep of the escape scenario on the REAL FMUs (coarse mesh) runs in a process pool and on a
-dask LocalCluster at the end."""
+sweep on the REAL FMUs (coarse mesh) runs in a process pool and on a
+dask LocalCluster at the end (the ``quick`` scenario: a contact within 0.6 s)."""
 
 from __future__ import annotations
 
@@ -99,23 +99,32 @@ def test_a_failing_run_is_recorded_and_the_sweep_goes_on(fmus):
     assert rows[0]["att_peak_deg.y"] == rows[2]["att_peak_deg.y"]
 
 
-def test_short_escape_sweep_on_the_real_fmus_locally_and_on_dask(plant_fmu, controller_fmu, tmp_path):
-    """Two 1 s runs of the escape scenario (coarse mesh) on the REAL FMUs, the paper's hybrid
-    (mode 5) against the PD baseline (mode 0): both complete in a process pool and on a dask
-    LocalCluster with identical numbers (the runs are deterministic), every scenario variable
-    applied."""
-    base = load_scenario("escape")
-    runs = grid(controller={"mode": [5, 0]})
-    defn = SweepDefinition(base, runs, stop_time=1.0, step_size=0.01)
+def test_short_sweep_on_the_real_fmus_locally_and_on_dask(plant_fmu, controller_fmu, tmp_path):
+    """Two 0.6 s runs of the ``quick`` scenario (coarse mesh) on the REAL FMUs, the sphere
+    drifting into the +x panel at 0.1 and 0.2 m/s: both complete in a process pool and on a
+    dask LocalCluster with identical numbers (the runs are deterministic), every scenario
+    variable applied. The faster target touches the panel first; both touch after closing the
+    5 cm start gap to within the net's own motion (the rods start closing and the net settles,
+    measured: 4.5 cm at 0.1 m/s, 6 cm at 0.2 m/s), bracketed here at +-50 %."""
+    h = 0.01
+    base = load_scenario("quick")
+    speeds = (0.1, 0.2)
+    runs = grid(plant={"target.v0": [[v, 0.0, 0.0] for v in speeds]})
+    defn = SweepDefinition(base, runs, stop_time=0.6, step_size=h)
     local = run_sweep(defn, plant_fmu, controller_fmu, executor="local", workers=2)
     assert [r["status"] for r in local] == ["completed"] * 2, [r["error"] for r in local]
     assert all(r["not_applied"] == "" for r in local)
-    assert [r["t_end_s"] for r in local] == [1.0, 1.0]
-    assert [r["AttitudeController.mode"] for r in local] == [5, 0]
+    assert [r["t_end_s"] for r in local] == [0.6, 0.6]
+    assert [r["NetPocket.target.v0[1]"] for r in local] == list(speeds)
     for r in local:
         assert all(math.isfinite(v) for v in r.values() if isinstance(v, float))
+    t_c = [r["first_contact_s"] for r in local]
+    assert t_c[1] < t_c[0]
+    for v, tc in zip(speeds, t_c):
+        assert 0.5 * 0.05 <= v * tc <= 1.5 * 0.05, (v, tc)
     on_dask = run_sweep(defn, plant_fmu, controller_fmu, executor="dask", address="local", workers=2)
     assert _numbers(on_dask) == _numbers(local)
-    path = write_csv(local, tmp_path / "sweep_escape.csv")
+    path = write_csv(local, tmp_path / "sweep_quick.csv")
     with path.open() as fh:
-        assert len(list(csv.DictReader(fh))) == 2
+        table = list(csv.DictReader(fh))
+    assert len(table) == 2 and float(table[1]["first_contact_s"]) == local[1]["first_contact_s"]
