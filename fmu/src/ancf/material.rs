@@ -119,9 +119,17 @@ impl PlateMaterial for IsotropicPlate {
 /// `D12 = 0`, `D66 = twist_fraction D11`.
 ///
 /// Threads carry no compression: per thread direction the resultant is
-/// `N = A11 (c eps + (1 - c) ramp(eps))` with `c = compression_fraction` and the C1 ramp
-/// `ramp = 0` for `eps <= 0`, `eps^2/(2 delta)` for `0 < eps < delta`, `eps - delta/2` beyond,
+/// `N = A11 (c eps + (1 - c) ramp(eps))` for `eps >= 0`, with `c = compression_fraction` and the
+/// C1 ramp `ramp = eps^2/(2 delta)` for `0 < eps < delta`, `eps - delta/2` beyond,
 /// `delta = smoothing_strain` (a kink stalls Newton when many points sit near zero strain).
+///
+/// In compression the threads buckle, so the residual compressive resultant saturates at the
+/// buckling load `N_b = buckling_load` (N/m) instead of growing linearly:
+/// `N = -N_b tanh(c A11 |eps| / N_b)` for `eps < 0` (slope `c A11` at 0, so the law stays C1;
+/// energy `W = N_b^2/(c A11) ln cosh(c A11 eps / N_b)`). `N_b = inf` gives the linear
+/// `N = c A11 eps` of a plain regularisation. A thread of diameter `d` and free length `s`
+/// buckles at the Euler load `pi^2 E I / s^2` (`I = pi d^4/64`), i.e. per unit width
+/// `pi^2 E I / s^3` = 480 N/m for the default Kevlar net ([`NetPlate::euler_buckling_load`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct NetPlate {
     /// Thread diameter `d` (m).
@@ -140,6 +148,9 @@ pub struct NetPlate {
     pub shear_fraction: f64,
     /// Twisting stiffness `D66 / D11` (-).
     pub twist_fraction: f64,
+    /// Saturation of the compressive resultant, the thread buckling load per unit width `N_b`
+    /// (N/m); `f64::INFINITY` (the default) keeps the compressive branch linear.
+    pub buckling_load: f64,
     a11: f64,
     d11: f64,
     rho_a: f64,
@@ -222,10 +233,30 @@ impl NetPlate {
             smoothing_strain,
             shear_fraction,
             twist_fraction,
+            buckling_load: f64::INFINITY,
             a11: youngs_modulus * area / mesh_spacing,
             d11: youngs_modulus * inertia / mesh_spacing,
             rho_a: 2.0 * density * area / mesh_spacing,
         })
+    }
+
+    /// The same net with its compressive resultant saturated at the buckling load
+    /// `buckling_load` (N/m, > 0; `f64::INFINITY` for the linear compressive branch).
+    pub fn with_buckling_load(mut self, buckling_load: f64) -> Result<Self, AncfError> {
+        if buckling_load.is_nan() || buckling_load <= 0.0 {
+            return Err(AncfError::invalid(
+                "buckling_load",
+                format!("must be > 0 (N/m), got {buckling_load}"),
+            ));
+        }
+        self.buckling_load = buckling_load;
+        Ok(self)
+    }
+
+    /// The Euler buckling load per unit width of the threads between two crossings,
+    /// `pi^2 E I / s^3` with `I = pi d^4 / 64` (N/m).
+    pub fn euler_buckling_load(&self) -> f64 {
+        std::f64::consts::PI.powi(2) * self.d11 / (self.mesh_spacing * self.mesh_spacing)
     }
 
     /// Membrane stiffness per thread direction `A11` (N/m).
@@ -246,9 +277,10 @@ impl NetPlate {
     /// Tension-only thread law: (N/A11, dN/deps / A11, W/A11) at strain `e`.
     fn thread(&self, e: f64) -> (f64, f64, f64) {
         let (c, d) = (self.compression_fraction, self.smoothing_strain);
-        let (r, dr, w) = if e <= 0.0 {
-            (0.0, 0.0, 0.0)
-        } else if e < d {
+        if e <= 0.0 {
+            return self.compressed(e);
+        }
+        let (r, dr, w) = if e < d {
             (e * e / (2.0 * d), e / d, e * e * e / (6.0 * d))
         } else {
             (
@@ -262,6 +294,25 @@ impl NetPlate {
             c + (1.0 - c) * dr,
             0.5 * c * e * e + (1.0 - c) * w,
         )
+    }
+
+    /// The compressive branch (`e <= 0`) over A11: `c e` saturated at `-N_b / A11` by a tanh.
+    fn compressed(&self, e: f64) -> (f64, f64, f64) {
+        let c = self.compression_fraction;
+        if c == 0.0 {
+            return (0.0, 0.0, 0.0);
+        }
+        if !self.buckling_load.is_finite() {
+            return (c * e, c, 0.5 * c * e * e);
+        }
+        // nb: the buckling load over A11 (strain); x = c e / nb <= 0.
+        let nb = self.buckling_load / self.a11;
+        let x = c * e / nb;
+        let t = x.tanh();
+        // ln cosh x = |x| + ln(1 + exp(-2|x|)) - ln 2, stable for large |x|.
+        let ax = x.abs();
+        let lncosh = ax + (-2.0 * ax).exp().ln_1p() - std::f64::consts::LN_2;
+        (nb * t, c * (1.0 - t * t), nb * nb / c * lncosh)
     }
 }
 
@@ -356,7 +407,60 @@ mod tests {
     }
 
     #[test]
+    fn saturated_compression_is_the_energy_gradient_with_its_exact_tangent() {
+        let net = NetPlate::kevlar_default().with_buckling_load(5.0).unwrap();
+        let c_a11 = net.compression_fraction * net.membrane_stiffness();
+        // Linear (c A11 |eps| << N_b), knee (~ N_b), saturated (>> N_b), deep (ln cosh asymptote).
+        for e in [-1e-6, -2.6e-4, -1e-3, -0.3] {
+            let eps = [e, 0.5 * e, 0.0];
+            let (n, k) = net.membrane(&eps);
+            // Closed form N = -N_b tanh(c A11 |eps| / N_b).
+            let closed = -5.0 * (c_a11 * e.abs() / 5.0).tanh();
+            assert!(
+                (n[0] - closed).abs() <= 1e-12 * 5.0,
+                "{e}: {} vs {closed}",
+                n[0]
+            );
+            assert!(n[0] >= -5.0 && n[1] >= -5.0);
+            for i in 0..2 {
+                let h = 1e-7 * e.abs();
+                let (mut p, mut q) = (eps, eps);
+                p[i] += h;
+                q[i] -= h;
+                let dw = (net.membrane_energy(&p) - net.membrane_energy(&q)) / (2.0 * h);
+                assert!(
+                    (dw - n[i]).abs() <= 1e-6 * (1.0 + n[i].abs()),
+                    "{e}: {dw} vs {}",
+                    n[i]
+                );
+                let fd = (net.membrane(&p).0[i] - net.membrane(&q).0[i]) / (2.0 * h);
+                assert!(
+                    (fd - k[i][i]).abs() <= 1e-5 * c_a11,
+                    "{e}: {fd} vs {}",
+                    k[i][i]
+                );
+            }
+        }
+        // C1 at zero: the slope c A11 from both sides, and the unsaturated law for small strain.
+        let (_, k0) = net.membrane(&[-1e-12, 1e-12, 0.0]);
+        assert!((k0[0][0] - c_a11).abs() <= 1e-9 * c_a11);
+        assert!((k0[1][1] - c_a11).abs() <= 1e-3 * c_a11);
+        // Energy: W = N_b^2/(c A11) ln cosh(c A11 eps/N_b) -> N_b |eps| - N_b^2 ln2/(c A11) deep.
+        let deep = net.membrane_energy(&[-0.3, 0.0, 0.0]);
+        let asym = 5.0 * 0.3 - 25.0 * std::f64::consts::LN_2 / c_a11;
+        assert!((deep - asym).abs() <= 1e-9 * asym, "{deep} vs {asym}");
+        // The Euler load pi^2 E I / s^3 of the default net.
+        let ei = NetPlate::KEVLAR_E * std::f64::consts::PI * 1e-12 / 64.0;
+        let pe = std::f64::consts::PI.powi(2) * ei / 0.05f64.powi(3);
+        assert!((net.euler_buckling_load() - pe).abs() <= 1e-9 * pe);
+    }
+
+    #[test]
     fn bad_parameters_are_named() {
+        match NetPlate::kevlar_default().with_buckling_load(-1.0) {
+            Err(AncfError::InvalidParameter { name, .. }) => assert_eq!(name, "buckling_load"),
+            other => panic!("expected an error, got {other:?}"),
+        }
         match IsotropicPlate::new(70e9, 0.6, 1e-3, 2700.0) {
             Err(AncfError::InvalidParameter { name, .. }) => assert_eq!(name, "poisson_ratio"),
             other => panic!("expected an error, got {other:?}"),
