@@ -48,3 +48,20 @@ def test_error_status_raises_naming_the_fmu_and_frees_both(stand_ins):
     # the instances were freed and their unpacked folders removed: a new run works
     ok = simulate(stand_ins / "NetPocket.fmu", stand_ins / "AttitudeController.fmu", MasterOptions(stop_time=0.2, step_size=0.1))
     assert ok.status == "completed"
+
+
+def test_wall_limit_stops_at_the_last_point_reached(stand_ins):
+    plant, ctl = stand_ins / "NetPocket.fmu", stand_ins / "AttitudeController.fmu"
+    opts = dict(stop_time=1.0, step_size=0.1, plant_parameters={"sc.w0[2]": 1e-3})
+    res = simulate(plant, ctl, MasterOptions(wall_limit=1e-9, **opts))
+    # the limit is checked before each step: spent before the first one, so only t_0 is kept
+    assert res.status == "wall-limit" and res.last_time == 0.0 and len(res.data) == 1
+    assert "wall-time limit of 1e-09 s" in res.message
+    full = simulate(plant, ctl, MasterOptions(**opts))
+    generous = simulate(plant, ctl, MasterOptions(wall_limit=600.0, **opts))
+    assert full.status == generous.status == "completed"
+    for n in full.data.dtype.names:
+        np.testing.assert_array_equal(full.data[n], generous.data[n])
+    assert res.data["sc.w[2]"][0] == full.data["sc.w[2]"][0] == 1e-3
+    with pytest.raises(ValueError, match="wall_limit: must be a positive number"):
+        simulate(plant, ctl, MasterOptions(wall_limit=0.0, **opts))

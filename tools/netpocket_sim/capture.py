@@ -3,6 +3,7 @@ master, compute the metrics (the pipeline shared by the CLI and the sweeps)."""
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -27,6 +28,8 @@ class CaptureRun:
     resolved: Resolved
     reference: TowReference | None
     attitude_reference: np.ndarray | None = None
+    wall_time: float = 0.0
+    """s of wall time of the co-simulation (loading, initialisation and stepping)."""
 
 
 def run_capture(
@@ -39,6 +42,7 @@ def run_capture(
     record: Sequence[str] | None = None,
     scheme: str = "gauss-seidel",
     windows: Windows = Windows(),
+    wall_limit: float | None = None,
 ) -> CaptureRun:
     """Run ``scenario`` on the two FMUs and compute system.md's metrics: the attitude error
     from the plant's quaternion ``sc.q`` against the controller's q_d, the position error of
@@ -48,6 +52,7 @@ def run_capture(
         stop_time, step_size: s; override the scenario's (which override the plant's defaults).
         record: outputs to record (None: all).
         scheme: the master's coupling scheme.
+        wall_limit: s of wall time after which the run stops (metrics of the part run).
     """
     plant = FmuInterface.read(plant_fmu)
     controller = FmuInterface.read(controller_fmu)
@@ -60,9 +65,12 @@ def run_capture(
         controller_parameters=resolved.controller,
         record=record,
         scheme=scheme,
+        wall_limit=wall_limit,
     )
+    started = time.perf_counter()
     result = simulate(plant_fmu, controller_fmu, options)
+    wall = time.perf_counter() - started
     reference = tow_reference_for(controller, resolved.controller)
     q_d = attitude_reference_for(controller, resolved.controller)
     values = run_metrics(result.data, windows, q_ref=q_d, r_ref=reference)
-    return CaptureRun(scenario, result, values, resolved, reference, q_d)
+    return CaptureRun(scenario, result, values, resolved, reference, q_d, wall)

@@ -63,7 +63,9 @@ def _cmd_capture(a: argparse.Namespace) -> int:
     scenario = load_scenario(a.scenario)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        run = run_capture(plant, ctl, scenario, stop_time=a.stop_time, step_size=a.step_size, scheme=a.scheme)
+        run = run_capture(
+            plant, ctl, scenario, stop_time=a.stop_time, step_size=a.step_size, scheme=a.scheme, wall_limit=a.wall_limit
+        )
     for w in caught:
         print(f"warning: {w.message}", file=sys.stderr)
     for u in run.result.unwired:
@@ -81,6 +83,7 @@ def _cmd_capture(a: argparse.Namespace) -> int:
         status += f"\nnot applied (not declared by the FMUs): {', '.join(run.resolved.missing)}\n"
     if scenario.expected:
         status += "\npaper's bounds: " + ", ".join(f"{k} = {v:g}" for k, v in scenario.expected.items()) + "\n"
+    status += f"\nwall time of the run: {run.wall_time:.1f} s\n"
     (out / "metrics.md").write_text(table + status)
     print(table + status)
     print(f"wrote {out / (scenario.name + '.csv')}, {out / 'metrics.md'}, {len(figures)} figures")
@@ -169,6 +172,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("capture", help="run a scenario end to end")
     common(p)
     p.add_argument("--scheme", default="gauss-seidel", choices=["gauss-seidel", "jacobi"])
+    p.add_argument(
+        "--wall-limit", type=float, default=None,
+        help="s of wall time after which the run stops and what was reached is written (exit code 3)",
+    )
     p.set_defaults(func=_cmd_capture)
     p = sub.add_parser("sweep", help="parameter sweep of a scenario")
     common(p)

@@ -29,6 +29,7 @@ freed, also on exceptions.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -60,6 +61,8 @@ class MasterOptions:
             every output of both.
         scheme: "gauss-seidel" (default) or "jacobi", see the module doc.
         logging_on: pass loggingOn to fmi2Instantiate (debug logging of the FMUs).
+        wall_limit: s of wall time after which the run stops at the last communication point
+            reached (status "wall-limit", the rows so far kept); None: no limit.
     """
 
     stop_time: float
@@ -70,6 +73,7 @@ class MasterOptions:
     record: Sequence[str] | None = None
     scheme: str = "gauss-seidel"
     logging_on: bool = False
+    wall_limit: float | None = None
 
     def validate(self) -> None:
         """Raise ValueError naming the offending option."""
@@ -83,6 +87,10 @@ class MasterOptions:
             raise ValueError(
                 f"stop_time: must exceed start_time ({self.start_time} s), got {self.stop_time}"
             )
+        if self.wall_limit is not None and not (
+            isinstance(self.wall_limit, (int, float)) and math.isfinite(self.wall_limit) and self.wall_limit > 0
+        ):
+            raise ValueError(f"wall_limit: must be a positive number of s or None, got {self.wall_limit!r}")
         if self.scheme not in SCHEMES:
             raise ValueError(f"scheme: must be one of {SCHEMES}, got {self.scheme!r}")
         n = (self.stop_time - self.start_time) / self.step_size
@@ -98,9 +106,10 @@ class SimulationResult:
         data: structured array, field ``time`` (s) then one field per recorded variable
             (float64 for Real, int32 for Integer, bool for Boolean), one row per communication
             point actually reached.
-        status: "completed" or "discarded".
+        status: "completed", "discarded" or "wall-limit" (stopped by
+            :attr:`MasterOptions.wall_limit`).
         last_time: the last time reached, s.
-        message: the reason of a discard ("" otherwise).
+        message: the reason of a discard or a wall-limit stop ("" otherwise).
         unwired: connections of system.md one FMU lacks (see :class:`~.wiring.Wiring`).
         logs: component name -> the FMU's log messages.
         plant: the plant's interface; controller: the controller's.
@@ -304,7 +313,12 @@ def _run(
 
     store(0, t0)
     jacobi = options.scheme == "jacobi"
+    started = time.perf_counter()
     for k in range(len(times) - 1):
+        if options.wall_limit is not None and time.perf_counter() - started > options.wall_limit:
+            t = float(times[k])
+            msg = f"stopped at t = {t:.9g} s of {t_end:.9g} s: the wall-time limit of {options.wall_limit:g} s was reached"
+            return "wall-limit", t, msg, k + 1
         t, h = float(times[k]), float(times[k + 1] - times[k])
         try:
             _call(c, "setting inputs", t, c.set_values, {b: y[a] for a, b in p2c})
