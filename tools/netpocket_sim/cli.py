@@ -2,7 +2,9 @@
 
 - ``capture --scenario escape --out out/``: run a scenario end to end; writes
   ``out/<scenario>.csv`` (every recorded output), ``out/<scenario>_*.png`` (figures),
-  ``out/metrics.md`` (the metrics table) and prints the table.
+  ``out/metrics.md`` (the metrics table, the run status and its wall time) and prints the
+  table. ``--wall-limit S`` stops the run after S s of wall time and writes what was reached
+  (exit code 3). ``--scenario quick`` is the 1.5 s check with a contact and a tow.
 - ``sweep --scenario escape --grid NetPocket.target.v0[2]=-0.005,-0.01 --out out/``: a
   parameter sweep (``--executor serial|local|dask``, ``--address local|tcp://...``); writes
   ``out/sweep_<scenario>.csv``.
