@@ -309,9 +309,14 @@ impl NetPlate {
         let nb = self.buckling_load / self.a11;
         let x = c * e / nb;
         let t = x.tanh();
-        // ln cosh x = |x| + ln(1 + exp(-2|x|)) - ln 2, stable for large |x|.
+        // ln cosh x: ln(1 + 2 sinh^2(x/2)) without cancellation for small |x|,
+        // |x| + ln(1 + exp(-2|x|)) - ln 2 without overflow for large |x|.
         let ax = x.abs();
-        let lncosh = ax + (-2.0 * ax).exp().ln_1p() - std::f64::consts::LN_2;
+        let lncosh = if ax < 1.0 {
+            (2.0 * (0.5 * ax).sinh().powi(2)).ln_1p()
+        } else {
+            ax + (-2.0 * ax).exp().ln_1p() - std::f64::consts::LN_2
+        };
         (nb * t, c * (1.0 - t * t), nb * nb / c * lncosh)
     }
 }
@@ -412,6 +417,29 @@ mod tests {
         let c_a11 = net.compression_fraction * net.membrane_stiffness();
         // Linear (c A11 |eps| << N_b), knee (~ N_b), saturated (>> N_b), deep (ln cosh asymptote).
         for e in [-1e-6, -2.6e-4, -1e-3, -0.3] {
+            // ln cosh energy against the quadrature of the closed-form N (Simpson, 2e5 panels).
+            let f = |t: f64| -5.0 * (c_a11 * t.abs() / 5.0).tanh();
+            let m = 200_000;
+            let hs = e / m as f64;
+            let simpson: f64 = (0..=m)
+                .map(|i| {
+                    let w = if i == 0 || i == m {
+                        1.0
+                    } else if i % 2 == 1 {
+                        4.0
+                    } else {
+                        2.0
+                    };
+                    w * f(i as f64 * hs)
+                })
+                .sum::<f64>()
+                * hs
+                / 3.0;
+            let w = net.membrane_energy(&[e, 0.0, 0.0]);
+            assert!(
+                (w - simpson).abs() <= 1e-9 * simpson.abs(),
+                "{e}: W {w} vs {simpson}"
+            );
             let eps = [e, 0.5 * e, 0.0];
             let (n, k) = net.membrane(&eps);
             // Closed form N = -N_b tanh(c A11 |eps| / N_b).
