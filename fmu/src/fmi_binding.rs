@@ -273,6 +273,7 @@ pub static REAL_PARAMETERS: &[RealParameter] = &[
     real!("net.density", "kg/m3", 0.0, INF, false, "density of the thread (Kevlar 49: 1440 kg/m3)", scalar plant.net.density),
     real!("net.shear_fraction", "", 0.0, 1.0, false, "in-plane shear stiffness of the equivalent plate as a fraction of A11", scalar plant.net.shear_fraction),
     real!("net.compression_fraction", "", 0.0, 1.0, false, "compressive stiffness as a fraction of the tensile one (regularisation of the tension-only threads)", scalar plant.net.compression_fraction),
+    real!("net.buckling_load", "N/m", 0.0, INF, false, "buckling load per unit width N_b at which the compressive resultant of the threads saturates (N = -N_b tanh(c A11 |eps| / N_b))", scalar plant.net.buckling_load),
     real!("net.slack_band", "", 0.0, INF, false, "strain band over which the tension-only law switches smoothly (regularisation)", scalar plant.net.slack_band),
     real!("net.rayleigh_beta", "s", 0.0, INF, true, "stiffness-proportional (Rayleigh beta) damping of the net", scalar plant.net.rayleigh_beta),
     real!("contact.stiffness", "", 0.0, INF, false, "contact stiffness K_c per contact point, N/m^n (6e6: 1 kN at 3 mm)", scalar plant.contact.stiffness),

@@ -8,9 +8,17 @@ use netpocket::capture::params::{NetParams, PlantParams};
 use netpocket::capture::state_bytes::StateWriter;
 use netpocket::plant::Plant;
 
+/// The 2 m mesh; `NETPOCKET_ESCAPE_BUCKLING` (N/m), when set, saturates the net's compression.
 fn coarse() -> PlantParams {
+    let mut net = NetParams::with_element_size(2.0);
+    if let Some(nb) = std::env::var("NETPOCKET_ESCAPE_BUCKLING")
+        .ok()
+        .and_then(|s| s.parse().ok())
+    {
+        net.buckling_load = nb;
+    }
     PlantParams {
-        net: NetParams::with_element_size(2.0),
+        net,
         ..PlantParams::default()
     }
 }
@@ -45,7 +53,7 @@ fn run(plant: &mut Plant, t_end: f64, dt: f64, mut each: impl FnMut(&Plant)) {
 }
 
 #[test]
-#[ignore = "does not pass yet (issue 6): the Newton stall at the first contact (6.05 s) is fixed, but with the default compression fraction 1e-2 the folded net stores ~10 kJ and throws the target out at 3 m/s, then the spacecraft attitude diverges near 6.7 s; with 0 the run stays sane to 8 s at ~30 s wall per simulated second; see the report"]
+#[ignore = "does not pass yet (issue 6): the folded net stores ~10 kJ, throws the target out at 6.2 s and the spacecraft spin about the pocket axis grows exponentially from roundoff already before contact (1e-11 rad/s at 5.5 s, 1e-7 at 6.0 s, 1.6e-3 at 6.75 s, with net.buckling_load 480 N/m as with the linear law); net.buckling_load 5 N/m stalls Newton near 5-6 s; NETPOCKET_ESCAPE_BUCKLING sets net.buckling_load for this run"]
 fn escape_target_is_captured_enclosed_and_towed() {
     let mut plant = Plant::new(coarse()).unwrap();
     let mut first_contact = None;
@@ -63,12 +71,14 @@ fn escape_target_is_captured_enclosed_and_towed() {
             target_y_at_tow = p.state().target.r.y;
             sc_y_at_tow = p.state().sc.r.y;
         }
-        if (p.time() * 20.0).round() as i64 % 20 == 0 {
+        if (p.time() * 20.0).round() as i64 % 5 == 0 {
             eprintln!(
-                "t {:5.2} target {:?} sc {:?} contact {} pts {:.1} N pen {:.4} wall {:?} {:?}",
+                "t {:5.2} target {:?} sc {:?} w {:?} E {:?} contact {} pts {:.1} N pen {:.4} wall {:?} {:?}",
                 p.time(),
                 p.state().target.r.as_slice(),
                 p.state().sc.r.as_slice(),
+                p.state().sc.w.as_slice(),
+                p.energies(),
                 c.points,
                 c.force.norm(),
                 c.max_penetration,

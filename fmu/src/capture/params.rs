@@ -120,6 +120,13 @@ pub struct NetParams {
     /// Compressive stiffness as a fraction of the tensile one (-): threads buckle, 1e-2 (at 1e-3
     /// the slack, wrinkling net stalls Newton and triples the run time of the escape scenario).
     pub compression_fraction: f64,
+    /// Buckling load of the threads per unit width N_b (N/m): the compressive resultant
+    /// saturates at -N_b (`N = -N_b tanh(c A11 |eps| / N_b)`, ancf/material.rs), since a real
+    /// net cannot push. Default 1e30, in effect no saturation (the linear `c A11 eps`): a few
+    /// N/m (5) or the 480 N/m Euler load of a 50 mm Kevlar span did not yet make the 20 s
+    /// escape scenario capture the target (Newton slows to a stall near 5-6 s at 5 N/m; at
+    /// 480 N/m the net still stores ~10 kJ and throws the target at 6.2 s).
+    pub buckling_load: f64,
     /// Strain band over which the tension-only law switches smoothly (-), 1e-3 (same reason).
     pub slack_band: f64,
     /// Stiffness-proportional (Rayleigh beta) damping of the net (s), 1e-3.
@@ -137,6 +144,7 @@ impl Default for NetParams {
             density: 1440.0,
             shear_fraction: 1e-2,
             compression_fraction: 1e-2,
+            buckling_load: 1e30,
             slack_band: 1e-3,
             rayleigh_beta: 1e-3,
         }
@@ -449,6 +457,15 @@ impl PlantParams {
         ParamError::positive("net.density", n.density)?;
         ParamError::in_range("net.shear_fraction", n.shear_fraction, 0.0, 1.0)?;
         ParamError::in_range("net.compression_fraction", n.compression_fraction, 0.0, 1.0)?;
+        if n.buckling_load.is_nan() || n.buckling_load <= 0.0 {
+            return Err(ParamError::new(
+                "net.buckling_load",
+                format!(
+                    "must be > 0 N/m (+inf: no saturation), got {}",
+                    n.buckling_load
+                ),
+            ));
+        }
         ParamError::non_negative("net.slack_band", n.slack_band)?;
         ParamError::non_negative("net.rayleigh_beta", n.rayleigh_beta)?;
         let c = &self.contact;
@@ -594,6 +611,14 @@ mod tests {
         );
         assert_eq!(refused(|p| p.net.n_around = 0).variable, "net.n_around");
         assert_eq!(refused(|p| p.net.n_along = 0).variable, "net.n_along");
+        assert_eq!(
+            refused(|p| p.net.buckling_load = 0.0).variable,
+            "net.buckling_load"
+        );
+        assert_eq!(
+            refused(|p| p.net.buckling_load = f64::NAN).variable,
+            "net.buckling_load"
+        );
         assert_eq!(
             refused(|p| p.target.v0[1] = f64::NAN).variable,
             "target.v0[2]"

@@ -272,6 +272,7 @@ impl Plant {
             n.shear_fraction,
             n.shear_fraction,
         )
+        .and_then(|m| m.with_buckling_load(n.buckling_load))
         .map_err(|e| param_err("net.thread_diameter", e))?;
         let attach = Attachment::new(&mesh, &p.rods).map_err(|e| param_err("ring.side", e))?;
         let x = mesh.reference_vector();
