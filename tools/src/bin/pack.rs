@@ -1,6 +1,6 @@
 //! Packs the NetPocket FMUs: builds the release cdylibs, runs the description bins, writes
 //! `dist/NetPocket.fmu` and `dist/AttitudeController.fmu` (modelDescription.xml,
-//! binaries/linux64/<modelIdentifier>.so, documentation/index.html, resources/), then checks
+//! `binaries/linux64/<modelIdentifier>.so`, documentation/index.html, resources/), then checks
 //! each binary: every fmi2 function exported, nothing else exported, and the highest GLIBC
 //! symbol version it needs.
 //!
