@@ -26,12 +26,15 @@ def _vector(data: np.ndarray, base: str) -> np.ndarray | None:
     return np.column_stack([data[n].astype(float) for n in names])
 
 
-def _axes_figure(t: np.ndarray, y: np.ndarray, ylabel: str, title: str, path: Path) -> Path:
+def _axes_figure(t: np.ndarray, y: np.ndarray, ylabel: str, title: str, path: Path,
+                 components: tuple[str, ...] | None = None) -> Path:
+    """One panel per column of y; `components` names the columns (default x, y, z or 1..n)."""
     fig, axs = plt.subplots(y.shape[1], 1, sharex=True, figsize=(7.0, 1.9 * y.shape[1] + 0.6))
     axs = np.atleast_1d(axs)
     for i, ax in enumerate(axs):
         ax.plot(t, y[:, i], lw=0.9)
-        ax.set_ylabel(f"{ylabel} {AXES[i] if y.shape[1] == 3 else i + 1}")
+        name = components[i] if components else (AXES[i] if y.shape[1] == 3 else i + 1)
+        ax.set_ylabel(f"{ylabel} {name}")
         ax.grid(True, lw=0.3)
         ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 3))
     axs[-1].set_xlabel("time (s)")
@@ -80,7 +83,7 @@ def plot_run(
         norm = np.linalg.norm(f, axis=1)[:, None]
         made["collision_force"] = _axes_figure(
             t, np.hstack([f, norm]), "F (N)", f"{prefix}: collision force (x, y, z, |F|)",
-            out / f"{prefix}_collision_force.png",
+            out / f"{prefix}_collision_force.png", components=("x", "y", "z", "|F|"),
         )
     elif "contact.force_norm" in (data.dtype.names or ()):
         made["collision_force"] = _axes_figure(
