@@ -78,10 +78,8 @@ impl BodyState {
     }
 }
 
-/// Skew matrix `[a]x` with `[a]x b = a x b`.
-pub fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
-}
+/// The cross-product matrix `[a×]`, shared with the free rigid body.
+pub use crate::rigid_body::skew;
 
 /// Mass properties: mass (kg) and the diagonal body inertia (kg m^2).
 #[derive(Debug, Clone, Copy, PartialEq)]
