@@ -637,6 +637,52 @@ impl Plant {
         }
     }
 
+    /// Newton's starting point for a step from the current state: every velocity unknown at its
+    /// start-of-step value; with the rows whose sum is the step's linear-momentum defect (free
+    /// position slots and the two bodies' linear rows; slave position slots are summed into the
+    /// spacecraft's).
+    fn initial_guess(&self) -> (Vec<f64>, Vec<usize>) {
+        let s0 = &self.state;
+        let nf = self.attach.n_free;
+        let isc = 3 * nf;
+        let itg = isc + 6;
+        let mut u = vec![0.0; self.unknowns()];
+        let mut linear_rows = Vec::with_capacity(nf + 6);
+        for (slot, role) in self.attach.roles.iter().enumerate() {
+            if let SlotRole::Free(k) = *role {
+                u[3 * k..3 * k + 3].copy_from_slice(&s0.v[3 * slot..3 * slot + 3]);
+                if slot % 3 == 0 {
+                    linear_rows.push(3 * k);
+                }
+            }
+        }
+        linear_rows.push(isc);
+        linear_rows.push(itg);
+        u[isc..isc + 3].copy_from_slice(s0.sc.v.as_slice());
+        u[isc + 3..isc + 6].copy_from_slice(s0.sc.w.as_slice());
+        u[itg..itg + 3].copy_from_slice(s0.target.v.as_slice());
+        u[itg + 3..itg + 6].copy_from_slice(s0.target.w.as_slice());
+        (u, linear_rows)
+    }
+
+    /// The coupled Newton matrix of the next internal step at its starting point: the number of
+    /// unknowns and the `(row, col, value)` triplets (duplicates to be summed) that
+    /// [`linear_solver::Factorised::new`] factorises. For benchmarks and tests of the linear
+    /// solver on the plant's real matrices.
+    pub fn newton_matrix(&self) -> (usize, Vec<(usize, usize, f64)>) {
+        let (u, _) = self.initial_guess();
+        let mut memory = self.state.contact_v0.clone();
+        let mut triplets = Vec::new();
+        self.evaluate(
+            &self.state,
+            self.params.solver.step,
+            &u,
+            &mut memory,
+            Some(&mut triplets),
+        );
+        (self.unknowns(), triplets)
+    }
+
     /// One internal step of `h` (s) from the current state; the state is untouched.
     ///
     /// Newton on the coupled residual with a reused factorisation (modified Newton) while it
@@ -661,28 +707,8 @@ impl Plant {
         h: f64,
     ) -> Result<(PlantState, StepOutputs, u64, u64, f64, Option<Jacobian>), String> {
         let s0 = &self.state;
-        let nf = self.attach.n_free;
-        let isc = 3 * nf;
-        let itg = isc + 6;
         let n = self.unknowns();
-        let mut u = vec![0.0; n];
-        // Rows whose sum is the step's linear-momentum defect: free position slots and the two
-        // bodies' linear rows (slave position slots are summed into the spacecraft's).
-        let mut linear_rows = Vec::with_capacity(nf + 6);
-        for (slot, role) in self.attach.roles.iter().enumerate() {
-            if let SlotRole::Free(k) = *role {
-                u[3 * k..3 * k + 3].copy_from_slice(&s0.v[3 * slot..3 * slot + 3]);
-                if slot % 3 == 0 {
-                    linear_rows.push(3 * k);
-                }
-            }
-        }
-        linear_rows.push(isc);
-        linear_rows.push(itg);
-        u[isc..isc + 3].copy_from_slice(s0.sc.v.as_slice());
-        u[isc + 3..isc + 6].copy_from_slice(s0.sc.w.as_slice());
-        u[itg..itg + 3].copy_from_slice(s0.target.v.as_slice());
-        u[itg + 3..itg + 6].copy_from_slice(s0.target.w.as_slice());
+        let (mut u, linear_rows) = self.initial_guess();
         let rtol = self.params.solver.newton_tol;
         let dx_tol = self.params.solver.newton_dx_tol;
         // Roundoff floor of the residual (N s): an element force carries the roundoff of its
