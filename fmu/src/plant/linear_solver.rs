@@ -1,30 +1,170 @@
-//! The sparse linear solve of one Newton iteration: faer's sparse LU of the coupled matrix,
-//! assembled from triplets (duplicates summed). The symbolic work (the compressed pattern, its
-//! value order and the LU's symbolic analysis) depends only on the list of (row, col) indices,
-//! which is the same from step to step while the contact set does not change: it is cached by a
-//! hash of that list and reused, so a factorisation is one value scatter plus a numeric LU.
-//! Numeric results do not depend on whether the cache was hit (same pattern, same ordering).
+//! The sparse linear solve of one Newton iteration: a bordered (Schur complement) LU of the
+//! coupled matrix, assembled from `(row, col, value)` triplets (duplicates summed).
+//!
+//! # Why bordered
+//! The plant's unknowns are `[v_f (3 per free net slot) | v_sc, w_sc | v_t, w_t]`. The
+//! spacecraft's six columns and rows couple to every net slot (each slave slot follows the
+//! spacecraft pose), so they are dense. A general sparse LU with partial pivoting bounds its fill
+//! by the pattern of `Aᵀ A`, in which one dense row makes every column a neighbour of every other:
+//! faer's LU of the whole 2 m matrix (1,068 unknowns) was a dense LU in disguise (24 ms). Without
+//! the trailing [`BORDER`] rigid-body unknowns the net-slot block `A11` is a banded-ish FEM
+//! matrix, and its sparse LU costs a tenth of that.
+//!
+//! # The scheme (block Gaussian elimination, exact up to roundoff)
+//! With `A = [A11 A12; A21 A22]`, `A22` the `BORDER x BORDER` rigid-body block:
+//!
+//! - factorisation: sparse LU of `A11` (faer, COLAMD column ordering, partial pivoting),
+//!   `W = A11⁻¹ A12` (`BORDER` sparse solves), Schur complement `S = A22 - A21 W`, dense LU of `S`
+//!   with full pivoting;
+//! - solve: `y = A11⁻¹ b1`, `x2 = S⁻¹ (b2 - A21 y)`, `x1 = y - W x2`.
+//!
+//! `A11` is the net's `Gᵀ (M + hθ C + h²θ² K) G` plus contact terms: its mass part keeps it
+//! nonsingular. Should its LU fail anyway, the whole matrix is factorised by faer's sparse LU
+//! instead (the former solver; slower, same result). A matrix of at most `2 BORDER` unknowns is
+//! factorised whole.
+//!
+//! # Symbolic cache
+//! The symbolic work (the compressed pattern of `A11`, the position of every triplet in the
+//! value buffer and the LU's symbolic analysis) depends only on the list of `(row, col)` indices,
+//! which is the same from step to step while the contact set does not change: it is kept and
+//! reused when the next list is identical (compared entry by entry during the value scatter, so
+//! a different pattern can never be mistaken for the cached one). A factorisation with a warm
+//! cache is one pass over the triplets plus the numeric work. Results do not depend on whether the
+//! cache was hit (same pattern, same ordering).
 
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
-use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
-use faer::sparse::{Argsort, Pair, SparseColMat, SymbolicSparseColMat};
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::solvers::{FullPivLu, SolveCore};
+use faer::sparse::linalg::lu::{factorize_symbolic_lu, NumericLu, SymbolicLu};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::{get_global_parallelism, Conj, Mat, MatMut};
 
-/// Symbolic structure of one pattern.
-pub struct SymbolicEntry {
-    key: u64,
-    len: usize,
+/// Trailing unknowns eliminated by the Schur complement: the spacecraft's and the target's
+/// velocities and angular velocities (`v_sc, w_sc, v_t, w_t`), the last 12 of the plant's layout.
+pub const BORDER: usize = 12;
+
+/// Symbolic structure of one pattern and one split (`border` trailing unknowns).
+struct SymbolicEntry {
     n: usize,
-    symbolic: SymbolicSparseColMat<usize>,
-    argsort: Argsort<usize>,
-    lu: SymbolicLu<usize>,
+    border: usize,
+    /// The pattern: `row << 32 | col` per triplet, in the caller's order.
+    index: Vec<u64>,
+    /// Position of each triplet's value in the value buffer `[A11 (CSC) | A12 | A21 | A22]`
+    /// (dense blocks column-major).
+    scatter: Vec<usize>,
+    /// Nonzeros of `A11`'s compressed pattern.
+    nnz11: usize,
+    a11: SymbolicSparseColMat<usize>,
+    lu: Arc<SymbolicLu<usize>>,
 }
 
-/// A cache of the last pattern's symbolic structure (interior mutability: the plant's step is
-/// `&self`). Cloning gives an empty cache.
+impl SymbolicEntry {
+    fn new(n: usize, border: usize, triplets: &[(usize, usize, f64)]) -> Result<Self, String> {
+        if n > u32::MAX as usize {
+            return Err(format!(
+                "newton matrix: n = {n} unknowns exceed the index range"
+            ));
+        }
+        let n1 = n - border;
+        let mut index = Vec::with_capacity(triplets.len());
+        // Rows of A11 per column (counting sort), then sorted and deduplicated.
+        let mut count = vec![0usize; n1 + 1];
+        for (k, &(i, j, _)) in triplets.iter().enumerate() {
+            if i >= n || j >= n {
+                return Err(format!(
+                    "newton matrix: triplet {k} at ({i}, {j}) is outside the {n} x {n} matrix"
+                ));
+            }
+            index.push(((i as u64) << 32) | j as u64);
+            if i < n1 && j < n1 {
+                count[j + 1] += 1;
+            }
+        }
+        for j in 0..n1 {
+            count[j + 1] += count[j];
+        }
+        let mut rows = vec![0usize; count[n1]];
+        let mut fill = count.clone();
+        for &(i, j, _) in triplets {
+            if i < n1 && j < n1 {
+                rows[fill[j]] = i;
+                fill[j] += 1;
+            }
+        }
+        let mut col_ptr = vec![0usize; n1 + 1];
+        let mut row_idx = Vec::with_capacity(rows.len());
+        for j in 0..n1 {
+            let col = &mut rows[count[j]..count[j + 1]];
+            col.sort_unstable();
+            let start = row_idx.len();
+            for &i in col.iter() {
+                if row_idx.len() == start || *row_idx.last().expect("nonempty") != i {
+                    row_idx.push(i);
+                }
+            }
+            col_ptr[j + 1] = row_idx.len();
+        }
+        let nnz11 = row_idx.len();
+        let (off12, off21, off22) = (nnz11, nnz11 + n1 * border, nnz11 + 2 * n1 * border);
+        let scatter = triplets
+            .iter()
+            .map(|&(i, j, _)| match (i < n1, j < n1) {
+                (true, true) => {
+                    let col = &row_idx[col_ptr[j]..col_ptr[j + 1]];
+                    col_ptr[j] + col.binary_search(&i).expect("row in its column's pattern")
+                }
+                (true, false) => off12 + i + n1 * (j - n1),
+                (false, true) => off21 + (i - n1) + border * j,
+                (false, false) => off22 + (i - n1) + border * (j - n1),
+            })
+            .collect();
+        let a11 = SymbolicSparseColMat::new_checked(n1, n1, col_ptr, None, row_idx);
+        let lu = factorize_symbolic_lu(a11.as_ref(), Default::default())
+            .map_err(|e| format!("newton matrix: symbolic LU failed ({e:?})"))?;
+        Ok(Self {
+            n,
+            border,
+            index,
+            scatter,
+            nnz11,
+            a11,
+            lu: Arc::new(lu),
+        })
+    }
+
+    fn value_len(&self) -> usize {
+        let n1 = self.n - self.border;
+        self.nnz11 + 2 * n1 * self.border + self.border * self.border
+    }
+
+    /// The value buffer of `triplets` if their pattern is this entry's, else `None`.
+    fn scatter_values(&self, n: usize, triplets: &[(usize, usize, f64)]) -> Option<Vec<f64>> {
+        if n != self.n || triplets.len() != self.index.len() {
+            return None;
+        }
+        let mut vals = vec![0.0; self.value_len()];
+        for ((&(i, j, v), &key), &pos) in triplets.iter().zip(&self.index).zip(&self.scatter) {
+            if ((i as u64) << 32 | j as u64) != key {
+                return None;
+            }
+            vals[pos] += v;
+        }
+        Some(vals)
+    }
+}
+
+/// The last patterns' symbolic structures (interior mutability: the plant's step is `&self`):
+/// the bordered split and, only if it ever failed for the current pattern, the whole-matrix LU.
+/// Cloning gives an empty cache.
 #[derive(Default)]
-pub struct SymbolicCache(Mutex<Option<SymbolicEntry>>);
+pub struct SymbolicCache(Mutex<CacheSlots>);
+
+#[derive(Default)]
+struct CacheSlots {
+    bordered: Option<SymbolicEntry>,
+    whole: Option<SymbolicEntry>,
+}
 
 impl Clone for SymbolicCache {
     fn clone(&self) -> Self {
@@ -40,70 +180,159 @@ impl std::fmt::Debug for SymbolicCache {
 
 /// A factorised coupled matrix.
 pub struct Factorised {
-    lu: Lu<usize, f64>,
     n: usize,
+    border: usize,
+    lu_symbolic: Arc<SymbolicLu<usize>>,
+    lu: NumericLu<usize, f64>,
+    /// `A11⁻¹ A12` (`n - border` x `border`).
+    w: Mat<f64>,
+    /// `A21` (`border` x `n - border`).
+    a21: Mat<f64>,
+    /// LU of the Schur complement `A22 - A21 W` (`None` when `border = 0`).
+    schur: Option<FullPivLu<f64>>,
 }
 
 impl std::fmt::Debug for Factorised {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "Factorised({} x {})", self.n, self.n)
+        write!(
+            f,
+            "Factorised({} x {}, border {})",
+            self.n, self.n, self.border
+        )
     }
-}
-
-fn pattern_key(n: usize, triplets: &[(usize, usize, f64)]) -> u64 {
-    // FNV-1a over the index list.
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325 ^ n as u64;
-    for &(i, j, _) in triplets {
-        h = (h ^ i as u64).wrapping_mul(0x0000_0100_0000_01b3);
-        h = (h ^ j as u64).wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
 }
 
 impl Factorised {
-    /// Factorises the `n x n` matrix given by `(row, col, value)` triplets (summed).
+    /// Factorises the `n x n` matrix given by `(row, col, value)` triplets (summed); the last
+    /// [`BORDER`] unknowns are eliminated by a Schur complement when `n > 2 BORDER`.
     pub fn new(
         n: usize,
         triplets: &[(usize, usize, f64)],
         cache: &SymbolicCache,
     ) -> Result<Self, String> {
-        let key = pattern_key(n, triplets);
-        let mut guard = cache
+        if let Some((k, _)) = triplets.iter().enumerate().find(|(_, t)| !t.2.is_finite()) {
+            return Err(format!(
+                "newton matrix: entry {k} at ({}, {}) is not finite",
+                triplets[k].0, triplets[k].1
+            ));
+        }
+        let mut slots = cache
             .0
             .lock()
             .map_err(|_| "newton matrix: symbolic cache poisoned".to_string())?;
-        let hit = matches!(&*guard, Some(e) if e.key == key && e.len == triplets.len() && e.n == n);
-        if !hit {
-            let idx: Vec<Pair<usize, usize>> = triplets
-                .iter()
-                .map(|&(row, col, _)| Pair { row, col })
-                .collect();
-            let (symbolic, argsort) = SymbolicSparseColMat::try_new_from_indices(n, n, &idx)
-                .map_err(|e| format!("newton matrix: cannot assemble ({e:?})"))?;
-            let lu = SymbolicLu::try_new(symbolic.as_ref())
-                .map_err(|e| format!("newton matrix: symbolic LU failed ({e:?})"))?;
-            *guard = Some(SymbolicEntry {
-                key,
-                len: triplets.len(),
-                n,
-                symbolic,
-                argsort,
-                lu,
-            });
+        let border = if n > 2 * BORDER { BORDER } else { 0 };
+        let first = Self::with_slot(&mut slots.bordered, n, border, triplets);
+        if border == 0 || first.is_ok() {
+            return first;
         }
-        let e = guard.as_ref().expect("set above");
-        let vals: Vec<f64> = triplets.iter().map(|t| t.2).collect();
-        let m = SparseColMat::<usize, f64>::new_from_argsort(e.symbolic.clone(), &e.argsort, &vals)
-            .map_err(|err| format!("newton matrix: cannot assemble ({err:?})"))?;
-        let lu = Lu::try_new_with_symbolic(e.lu.clone(), m.as_ref())
-            .map_err(|err| format!("newton matrix: LU failed ({err:?})"))?;
-        Ok(Self { lu, n })
+        // A11 singular (or the Schur complement not finite): the whole matrix at once.
+        Self::with_slot(&mut slots.whole, n, 0, triplets)
+            .map_err(|e| format!("{e} (bordered: {})", first.err().unwrap_or_default()))
     }
 
-    /// Solves `A x = b` in place; an error if the result is not finite (a singular matrix).
+    fn with_slot(
+        slot: &mut Option<SymbolicEntry>,
+        n: usize,
+        border: usize,
+        triplets: &[(usize, usize, f64)],
+    ) -> Result<Self, String> {
+        let cached = slot
+            .as_ref()
+            .filter(|e| e.border == border)
+            .and_then(|e| e.scatter_values(n, triplets));
+        let vals = match cached {
+            Some(v) => v,
+            None => {
+                let e = SymbolicEntry::new(n, border, triplets)?;
+                let v = e
+                    .scatter_values(n, triplets)
+                    .expect("the pattern it was built from");
+                *slot = Some(e);
+                v
+            }
+        };
+        Self::numeric(slot.as_ref().expect("set above"), &vals)
+    }
+
+    fn numeric(e: &SymbolicEntry, vals: &[f64]) -> Result<Self, String> {
+        let (n, b) = (e.n, e.border);
+        let n1 = n - b;
+        let par = get_global_parallelism();
+        let a11 = SparseColMatRef::new(e.a11.as_ref(), &vals[..e.nnz11]);
+        let mut lu = NumericLu::new();
+        let req =
+            e.lu.factorize_numeric_lu_scratch::<f64>(par, Default::default())
+                .or(e.lu.solve_in_place_scratch::<f64>(b.max(1), par));
+        let mut mem = MemBuffer::try_new(req)
+            .map_err(|_| "newton matrix: out of memory for the LU".to_string())?;
+        let stack = MemStack::new(&mut mem);
+        let lu_ref =
+            e.lu.factorize_numeric_lu(&mut lu, a11, par, stack, Default::default())
+                .map_err(|err| format!("newton matrix: LU failed ({err:?})"))?;
+        let (off12, off21, off22) = (e.nnz11, e.nnz11 + n1 * b, e.nnz11 + 2 * n1 * b);
+        let mut w = Mat::from_fn(n1, b, |i, j| vals[off12 + i + n1 * j]);
+        let a21 = Mat::from_fn(b, n1, |i, j| vals[off21 + i + b * j]);
+        let schur = if b > 0 {
+            lu_ref.solve_in_place_with_conj(Conj::No, w.as_mut(), par, stack);
+            let a22 = Mat::from_fn(b, b, |i, j| vals[off22 + i + b * j]);
+            let s = &a22 - &a21 * &w;
+            let finite = (0..b).all(|j| (0..b).all(|i| s[(i, j)].is_finite()));
+            if !finite {
+                return Err("newton matrix: Schur complement not finite (A11 singular)".into());
+            }
+            Some(FullPivLu::new(s.as_ref()))
+        } else {
+            None
+        };
+        Ok(Self {
+            n,
+            border: b,
+            lu_symbolic: e.lu.clone(),
+            lu,
+            w,
+            a21,
+            schur,
+        })
+    }
+
+    /// Solves `A x = b` in place; an error if `b` has the wrong length or the result is not
+    /// finite (a singular matrix).
     pub fn solve(&self, b: &mut [f64]) -> Result<(), String> {
-        let mut rhs = faer::MatMut::from_column_major_slice_mut(b, self.n, 1);
-        self.lu.solve_in_place(rhs.as_mut());
+        if b.len() != self.n {
+            return Err(format!(
+                "newton matrix: right-hand side b has {} entries, the matrix {}",
+                b.len(),
+                self.n
+            ));
+        }
+        let n1 = self.n - self.border;
+        let par = get_global_parallelism();
+        let mut mem = MemBuffer::try_new(self.lu_symbolic.solve_in_place_scratch::<f64>(1, par))
+            .map_err(|_| "newton matrix: out of memory for the solve".to_string())?;
+        let lu = faer::sparse::linalg::lu::LuRef::new_unchecked(&self.lu_symbolic, &self.lu);
+        let (b1, b2) = b.split_at_mut(n1);
+        lu.solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(b1, n1, 1),
+            par,
+            MemStack::new(&mut mem),
+        );
+        if let Some(schur) = &self.schur {
+            // b2 - A21 y, then x2 = S⁻¹ (b2 - A21 y), x1 = y - W x2.
+            for (i, r) in b2.iter_mut().enumerate() {
+                *r -= (0..n1).map(|j| self.a21[(i, j)] * b1[j]).sum::<f64>();
+            }
+            schur.solve_in_place_with_conj(
+                Conj::No,
+                MatMut::from_column_major_slice_mut(b2, self.border, 1),
+            );
+            for j in 0..self.border {
+                let xj = b2[j];
+                for (i, x) in b1.iter_mut().enumerate() {
+                    *x -= self.w[(i, j)] * xj;
+                }
+            }
+        }
         if b.iter().all(|x| x.is_finite()) {
             Ok(())
         } else {
@@ -115,6 +344,56 @@ impl Factorised {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use faer::linalg::solvers::Solve;
+
+    /// Values in [-1, 1] from a fixed linear congruential sequence.
+    fn sequence(seed: u64, len: usize) -> Vec<f64> {
+        let mut s = seed;
+        (0..len)
+            .map(|_| {
+                s = s
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+            })
+            .collect()
+    }
+
+    fn apply(n: usize, t: &[(usize, usize, f64)], x: &[f64]) -> Vec<f64> {
+        let mut y = vec![0.0; n];
+        for &(i, j, v) in t {
+            y[i] += v * x[j];
+        }
+        y
+    }
+
+    fn inf_norm(x: &[f64]) -> f64 {
+        x.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+    }
+
+    /// `|A x - b|_inf / (|A|_inf |x|_inf)`.
+    fn relative_residual(n: usize, t: &[(usize, usize, f64)], x: &[f64], b: &[f64]) -> f64 {
+        let ax = apply(n, t, x);
+        let r: Vec<f64> = ax.iter().zip(b).map(|(a, b)| a - b).collect();
+        let mut row_sum = vec![0.0; n];
+        for &(i, _, v) in t {
+            row_sum[i] += v.abs();
+        }
+        inf_norm(&r) / (inf_norm(&row_sum) * inf_norm(x))
+    }
+
+    /// The solution by faer's dense LU with full pivoting of the assembled matrix (independent
+    /// of the sparse code paths).
+    fn dense_solution(n: usize, t: &[(usize, usize, f64)], b: &[f64]) -> Vec<f64> {
+        let mut a = Mat::<f64>::zeros(n, n);
+        for &(i, j, v) in t {
+            a[(i, j)] += v;
+        }
+        let mut x = b.to_vec();
+        FullPivLu::new(a.as_ref())
+            .solve_in_place(MatMut::from_column_major_slice_mut(&mut x, n, 1));
+        x
+    }
 
     #[test]
     fn solves_a_small_system_with_summed_duplicates_and_reuses_the_pattern() {
@@ -145,5 +424,131 @@ mod tests {
         f.solve(&mut b).unwrap();
         // det 4: x = (3 - 2, 4 - 2) / 4.
         assert!((b[0] - 0.25).abs() < 1e-15 && (b[1] - 0.5).abs() < 1e-15);
+    }
+
+    /// A nonsymmetric banded `n x n` matrix whose last `BORDER` rows and columns are dense, like
+    /// the plant's rigid-body unknowns, as triplets with duplicates.
+    fn bordered_matrix(n: usize, seed: u64) -> Vec<(usize, usize, f64)> {
+        let r = sequence(seed, 4 * n * n);
+        let mut k = 0;
+        let mut next = || {
+            k += 1;
+            r[k - 1]
+        };
+        let mut t = Vec::new();
+        for i in 0..n {
+            t.push((i, i, 4.0 + next()));
+            t.push((i, i, 1.0));
+            for j in 0..n {
+                let near = i.abs_diff(j) <= 3 && i != j;
+                let border = i >= n - BORDER || j >= n - BORDER;
+                if near || (border && i != j) {
+                    t.push((i, j, 0.5 * next()));
+                }
+            }
+        }
+        t
+    }
+
+    #[test]
+    fn bordered_solve_matches_a_dense_lu_and_follows_a_pattern_change() {
+        let n = 40;
+        let cache = SymbolicCache::default();
+        let mut t = bordered_matrix(n, 7);
+        let b = sequence(11, n);
+        for round in 0..3 {
+            if round == 2 {
+                // A new pattern (one more coupling inside A11) with the same triplet count.
+                let last = t.len() - 1;
+                t[last] = (0, 20, 0.3);
+            }
+            let f = Factorised::new(n, &t, &cache).unwrap();
+            assert_eq!(f.border, BORDER);
+            let mut x = b.clone();
+            f.solve(&mut x).unwrap();
+            let x_ref = dense_solution(n, &t, &b);
+            let diff: Vec<f64> = x.iter().zip(&x_ref).map(|(a, r)| a - r).collect();
+            assert!(
+                inf_norm(&diff) < 1e-13 * inf_norm(&x_ref),
+                "round {round}: |x - x_dense| = {:e}",
+                inf_norm(&diff)
+            );
+            assert!(relative_residual(n, &t, &x, &b) < 1e-15);
+        }
+    }
+
+    #[test]
+    fn a_singular_net_block_falls_back_to_the_whole_matrix() {
+        // A11 = I except a zero first row and column, which couple only to the last unknown:
+        // A11 is singular, A (a permutation of a nonsingular matrix) is not.
+        let n = 30;
+        let mut t: Vec<(usize, usize, f64)> = (1..n - 1).map(|i| (i, i, 2.0)).collect();
+        t.push((0, n - 1, 1.0));
+        t.push((n - 1, 0, 1.0));
+        t.push((n - 1, n - 1, 1.0));
+        let cache = SymbolicCache::default();
+        let f = Factorised::new(n, &t, &cache).unwrap();
+        assert_eq!(f.border, 0, "the bordered split cannot work here");
+        let b = sequence(3, n);
+        let mut x = b.clone();
+        f.solve(&mut x).unwrap();
+        // Closed form: x_i = b_i / 2 inside; x_last = b_0, x_0 = b_last - b_0.
+        assert!((x[n - 1] - b[0]).abs() < 1e-15);
+        assert!((x[0] - (b[n - 1] - b[0])).abs() < 1e-15);
+        assert!((1..n - 1).all(|i| (x[i] - b[i] / 2.0).abs() < 1e-15));
+    }
+
+    #[test]
+    fn bad_input_is_an_error_naming_it() {
+        let cache = SymbolicCache::default();
+        let e = Factorised::new(2, &[(0, 0, 1.0), (1, 2, 1.0)], &cache).unwrap_err();
+        assert!(e.contains("(1, 2)"), "{e}");
+        let e = Factorised::new(2, &[(0, 0, f64::NAN), (1, 1, 1.0)], &cache).unwrap_err();
+        assert!(e.contains("not finite"), "{e}");
+        let f = Factorised::new(2, &[(0, 0, 1.0), (1, 1, 1.0)], &cache).unwrap();
+        let e = f.solve(&mut [1.0; 3]).unwrap_err();
+        assert!(e.contains("right-hand side b"), "{e}");
+    }
+
+    #[test]
+    fn plant_matrix_solve_is_at_roundoff_and_matches_the_whole_sparse_lu() {
+        use crate::capture::params::{NetParams, PlantParams};
+        use faer::sparse::linalg::solvers::Lu;
+        use faer::sparse::{SparseColMat, Triplet};
+        let mut plant = crate::plant::Plant::new(PlantParams {
+            net: NetParams::with_element_size(2.0),
+            ..Default::default()
+        })
+        .unwrap();
+        plant.step_to(1.0).unwrap();
+        let (n, t) = plant.newton_matrix();
+        assert!(n > 2 * BORDER);
+        let cache = SymbolicCache::default();
+        let f = Factorised::new(n, &t, &cache).unwrap();
+        assert_eq!(f.border, BORDER);
+        let b = sequence(5, n);
+        let mut x = b.clone();
+        f.solve(&mut x).unwrap();
+        let res = relative_residual(n, &t, &x, &b);
+        assert!(res < 1e-12, "relative residual {res:e}");
+        // Reference: faer's sparse LU of the whole matrix (the former solver).
+        let trip: Vec<Triplet<usize, usize, f64>> =
+            t.iter().map(|&(i, j, v)| Triplet::new(i, j, v)).collect();
+        let a = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &trip).unwrap();
+        let lu = Lu::try_new_with_symbolic(
+            faer::sparse::linalg::solvers::SymbolicLu::try_new(a.symbolic()).unwrap(),
+            a.as_ref(),
+        )
+        .unwrap();
+        let mut x_ref = b.clone();
+        lu.solve_in_place(MatMut::from_column_major_slice_mut(&mut x_ref, n, 1));
+        let diff: Vec<f64> = x.iter().zip(&x_ref).map(|(a, r)| a - r).collect();
+        let rel = inf_norm(&diff) / inf_norm(&x_ref);
+        assert!(rel < 1e-10, "|x - x_ref| / |x_ref| = {rel:e}");
+        // A second factorisation through the warm cache gives the same numbers bit for bit.
+        let g = Factorised::new(n, &t, &cache).unwrap();
+        let mut y = b.clone();
+        g.solve(&mut y).unwrap();
+        assert_eq!(x, y);
     }
 }
