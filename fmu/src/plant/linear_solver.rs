@@ -13,19 +13,30 @@
 //! # The scheme (block Gaussian elimination, exact up to roundoff)
 //! With `A = [A11 A12; A21 A22]`, `A22` the `BORDER x BORDER` rigid-body block:
 //!
-//! - factorisation: sparse LU of `A11` (faer, COLAMD column ordering, partial pivoting),
-//!   `W = A11⁻¹ A12` (`BORDER` sparse solves), Schur complement `S = A22 - A21 W`, dense LU of `S`
-//!   with full pivoting;
+//! - factorisation: sparse factorisation of `A11` (below), `W = A11⁻¹ A12` (one sparse solve
+//!   per nonzero column of `A12`), Schur complement `S = A22 - A21 W`, dense LU of `S` with full
+//!   pivoting;
 //! - solve: `y = A11⁻¹ b1`, `x2 = S⁻¹ (b2 - A21 y)`, `x1 = y - W x2`.
 //!
-//! `A11` is the net's `Gᵀ (M + hθ C + h²θ² K) G` plus contact terms: its mass part keeps it
-//! nonsingular. Should its LU fail anyway, the whole matrix is factorised by faer's sparse LU
+//! `A11` is the net's `Gᵀ (M + hθ C + h²θ² K) G` plus contact terms: structurally symmetric,
+//! numerically symmetric up to the roundoff of its assembly except where friction couples the
+//! nodes in contact, and positive definite through its mass part. So:
+//!
+//! - if `A11` is symmetric to roundoff (`max |a_ij - a_ji| <= SYMMETRY_TOL max |a_ij|`), its
+//!   symmetric part is factorised by faer's sparse Cholesky `LLᵀ` (AMD ordering; at 1 m a quarter
+//!   of the LU's time, as its fill follows `A11`'s pattern, not `Aᵀ A`'s); the solution is then
+//!   that of a matrix within `SYMMETRY_TOL |A|` of `A`, i.e. exact up to roundoff;
+//! - otherwise, or if `LLᵀ` finds the symmetric part not positive definite, faer's sparse LU
+//!   (COLAMD column ordering, partial pivoting).
+//!
+//! Should `A11` fail both, the whole matrix is factorised by faer's sparse LU
 //! instead (the former solver; slower, same result). A matrix of at most `2 BORDER` unknowns is
 //! factorised whole.
 //!
 //! # Symbolic cache
 //! The symbolic work (the compressed pattern of `A11`, the position of every triplet in the
-//! value buffer and the LU's symbolic analysis) depends only on the list of `(row, col)` indices,
+//! value buffer and of each entry's transpose, the Cholesky's or LU's symbolic analysis, done
+//! when first needed) depends only on the list of `(row, col)` indices,
 //! which is the same from step to step while the contact set does not change: it is kept and
 //! reused when the next list is identical (compared entry by entry during the value scatter, so
 //! a different pattern can never be mistaken for the cached one). A factorisation with a warm
@@ -36,13 +47,18 @@ use std::sync::{Arc, Mutex};
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::solvers::{FullPivLu, SolveCore};
-use faer::sparse::linalg::lu::{factorize_symbolic_lu, NumericLu, SymbolicLu};
+use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, SymbolicLu};
+use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
-use faer::{get_global_parallelism, Conj, Mat, MatMut};
+use faer::{get_global_parallelism, Conj, Mat, MatMut, Side};
 
 /// Trailing unknowns eliminated by the Schur complement: the spacecraft's and the target's
 /// velocities and angular velocities (`v_sc, w_sc, v_t, w_t`), the last 12 of the plant's layout.
 pub const BORDER: usize = 12;
+
+/// Largest asymmetry `max |a_ij - a_ji| / max |a_ij|` of the net-slot block for which its
+/// symmetric part is factorised by Cholesky (a few hundred ulps: the assembly's roundoff).
+pub const SYMMETRY_TOL: f64 = 256.0 * f64::EPSILON;
 
 /// Symbolic structure of one pattern and one split (`border` trailing unknowns).
 struct SymbolicEntry {
@@ -56,7 +72,14 @@ struct SymbolicEntry {
     /// Nonzeros of `A11`'s compressed pattern.
     nnz11: usize,
     a11: SymbolicSparseColMat<usize>,
-    lu: Arc<SymbolicLu<usize>>,
+    /// Position of `(j, i)` for the entry `(i, j)` of `A11`'s pattern; `None` if the pattern is
+    /// not structurally symmetric.
+    transpose: Option<Vec<usize>>,
+    /// Cholesky analysis (on first use); `Err` once the symmetric part of a matrix of this
+    /// pattern was found not positive definite (the LU then serves the pattern).
+    llt: Option<Result<SymbolicLlt<usize>, ()>>,
+    /// LU analysis (on first use).
+    lu: Option<Arc<SymbolicLu<usize>>>,
 }
 
 impl SymbolicEntry {
@@ -119,9 +142,16 @@ impl SymbolicEntry {
                 (false, false) => off22 + (i - n1) + border * (j - n1),
             })
             .collect();
+        let transpose: Option<Vec<usize>> = (0..n1)
+            .flat_map(|j| {
+                let (col_ptr, row_idx) = (&col_ptr, &row_idx);
+                row_idx[col_ptr[j]..col_ptr[j + 1]].iter().map(move |&i| {
+                    let col = &row_idx[col_ptr[i]..col_ptr[i + 1]];
+                    col.binary_search(&j).ok().map(|q| col_ptr[i] + q)
+                })
+            })
+            .collect();
         let a11 = SymbolicSparseColMat::new_checked(n1, n1, col_ptr, None, row_idx);
-        let lu = factorize_symbolic_lu(a11.as_ref(), Default::default())
-            .map_err(|e| format!("newton matrix: symbolic LU failed ({e:?})"))?;
         Ok(Self {
             n,
             border,
@@ -129,8 +159,60 @@ impl SymbolicEntry {
             scatter,
             nnz11,
             a11,
-            lu: Arc::new(lu),
+            transpose,
+            llt: None,
+            lu: None,
         })
+    }
+
+    /// The LU analysis of `A11`'s pattern, computed on first use.
+    fn symbolic_lu(&mut self) -> Result<Arc<SymbolicLu<usize>>, String> {
+        if self.lu.is_none() {
+            let lu = factorize_symbolic_lu(self.a11.as_ref(), Default::default())
+                .map_err(|e| format!("newton matrix: symbolic LU failed ({e:?})"))?;
+            self.lu = Some(Arc::new(lu));
+        }
+        Ok(self.lu.clone().expect("set above"))
+    }
+
+    /// The Cholesky factor of the symmetric part of `A11` if `A11` is symmetric to roundoff
+    /// and that part positive definite; `None` otherwise.
+    fn try_llt(&mut self, a11: &[f64]) -> Result<Option<Llt<usize, f64>>, String> {
+        let Some(tr) = &self.transpose else {
+            return Ok(None);
+        };
+        if matches!(self.llt, Some(Err(()))) {
+            return Ok(None);
+        }
+        let scale = a11.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let asym = a11
+            .iter()
+            .zip(tr)
+            .fold(0.0f64, |m, (v, &q)| m.max((v - a11[q]).abs()));
+        if asym > SYMMETRY_TOL * scale {
+            return Ok(None);
+        }
+        let sym: Vec<f64> = a11
+            .iter()
+            .zip(tr)
+            .map(|(v, &q)| 0.5 * (v + a11[q]))
+            .collect();
+        if self.llt.is_none() {
+            let s = SymbolicLlt::try_new(self.a11.as_ref(), Side::Lower)
+                .map_err(|e| format!("newton matrix: symbolic Cholesky failed ({e:?})"))?;
+            self.llt = Some(Ok(s));
+        }
+        let Some(Ok(symbolic)) = &self.llt else {
+            unreachable!("set above")
+        };
+        let m = SparseColMatRef::new(self.a11.as_ref(), &sym);
+        match Llt::try_new_with_symbolic(symbolic.clone(), m, Side::Lower) {
+            Ok(llt) => Ok(Some(llt)),
+            Err(_) => {
+                self.llt = Some(Err(()));
+                Ok(None)
+            }
+        }
     }
 
     fn value_len(&self) -> usize {
@@ -178,16 +260,45 @@ impl std::fmt::Debug for SymbolicCache {
     }
 }
 
+/// The factorisation of the net-slot block `A11`.
+enum NetBlock {
+    /// Cholesky of its symmetric part.
+    Llt(Llt<usize, f64>),
+    /// LU with partial pivoting.
+    Lu(Arc<SymbolicLu<usize>>, NumericLu<usize, f64>),
+}
+
+impl NetBlock {
+    /// `rhs <- A11⁻¹ rhs`.
+    fn solve_in_place(&self, rhs: MatMut<'_, f64>) -> Result<(), String> {
+        match self {
+            NetBlock::Llt(llt) => llt.solve_in_place_with_conj(Conj::No, rhs),
+            NetBlock::Lu(symbolic, numeric) => {
+                let par = get_global_parallelism();
+                let req = symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par);
+                let mut mem = MemBuffer::try_new(req)
+                    .map_err(|_| "newton matrix: out of memory for the solve".to_string())?;
+                LuRef::new_unchecked(symbolic, numeric).solve_in_place_with_conj(
+                    Conj::No,
+                    rhs,
+                    par,
+                    MemStack::new(&mut mem),
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
 /// A factorised coupled matrix.
 pub struct Factorised {
     n: usize,
     border: usize,
-    lu_symbolic: Arc<SymbolicLu<usize>>,
-    lu: NumericLu<usize, f64>,
-    /// `A11⁻¹ A12` (`n - border` x `border`).
+    net: NetBlock,
+    /// `A11⁻¹ A12` (`n - border` x `border`; zero columns where `A12` is zero).
     w: Mat<f64>,
-    /// `A21` (`border` x `n - border`).
-    a21: Mat<f64>,
+    /// `A21ᵀ` (`n - border` x `border`: column `i` is row `i` of `A21`).
+    a21t: Mat<f64>,
     /// LU of the Schur complement `A22 - A21 W` (`None` when `border = 0`).
     schur: Option<FullPivLu<f64>>,
 }
@@ -196,8 +307,14 @@ impl std::fmt::Debug for Factorised {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "Factorised({} x {}, border {})",
-            self.n, self.n, self.border
+            "Factorised({} x {}, border {}, {})",
+            self.n,
+            self.n,
+            self.border,
+            match self.net {
+                NetBlock::Llt(_) => "Cholesky",
+                NetBlock::Lu(..) => "LU",
+            }
         )
     }
 }
@@ -251,31 +368,52 @@ impl Factorised {
                 v
             }
         };
-        Self::numeric(slot.as_ref().expect("set above"), &vals)
+        Self::numeric(slot.as_mut().expect("set above"), &vals)
     }
 
-    fn numeric(e: &SymbolicEntry, vals: &[f64]) -> Result<Self, String> {
+    fn numeric(e: &mut SymbolicEntry, vals: &[f64]) -> Result<Self, String> {
         let (n, b) = (e.n, e.border);
         let n1 = n - b;
-        let par = get_global_parallelism();
-        let a11 = SparseColMatRef::new(e.a11.as_ref(), &vals[..e.nnz11]);
-        let mut lu = NumericLu::new();
-        let req =
-            e.lu.factorize_numeric_lu_scratch::<f64>(par, Default::default())
-                .or(e.lu.solve_in_place_scratch::<f64>(b.max(1), par));
-        let mut mem = MemBuffer::try_new(req)
-            .map_err(|_| "newton matrix: out of memory for the LU".to_string())?;
-        let stack = MemStack::new(&mut mem);
-        let lu_ref =
-            e.lu.factorize_numeric_lu(&mut lu, a11, par, stack, Default::default())
-                .map_err(|err| format!("newton matrix: LU failed ({err:?})"))?;
+        let a11_vals = &vals[..e.nnz11];
+        let net = match e.try_llt(a11_vals)? {
+            Some(llt) => NetBlock::Llt(llt),
+            None => {
+                let symbolic = e.symbolic_lu()?;
+                let par = get_global_parallelism();
+                let req = symbolic.factorize_numeric_lu_scratch::<f64>(par, Default::default());
+                let mut mem = MemBuffer::try_new(req)
+                    .map_err(|_| "newton matrix: out of memory for the LU".to_string())?;
+                let mut lu = NumericLu::new();
+                let a11 = SparseColMatRef::new(e.a11.as_ref(), a11_vals);
+                symbolic
+                    .factorize_numeric_lu(
+                        &mut lu,
+                        a11,
+                        par,
+                        MemStack::new(&mut mem),
+                        Default::default(),
+                    )
+                    .map_err(|err| format!("newton matrix: LU failed ({err:?})"))?;
+                NetBlock::Lu(symbolic, lu)
+            }
+        };
         let (off12, off21, off22) = (e.nnz11, e.nnz11 + n1 * b, e.nnz11 + 2 * n1 * b);
-        let mut w = Mat::from_fn(n1, b, |i, j| vals[off12 + i + n1 * j]);
-        let a21 = Mat::from_fn(b, n1, |i, j| vals[off21 + i + b * j]);
+        let a12 = |j: usize| &vals[off12 + n1 * j..off12 + n1 * (j + 1)];
+        let a21t = Mat::from_fn(n1, b, |j, i| vals[off21 + i + b * j]);
+        // W = A11⁻¹ A12 for the nonzero columns of A12 (the target's are zero out of contact).
+        let live: Vec<usize> = (0..b)
+            .filter(|&j| a12(j).iter().any(|&v| v != 0.0))
+            .collect();
+        let mut w_live = Mat::from_fn(n1, live.len(), |i, k| a12(live[k])[i]);
+        net.solve_in_place(w_live.as_mut())?;
+        let mut w = Mat::<f64>::zeros(n1, b);
+        for (k, &j) in live.iter().enumerate() {
+            w.col_as_slice_mut(j)
+                .copy_from_slice(w_live.col_as_slice(k));
+        }
         let schur = if b > 0 {
-            lu_ref.solve_in_place_with_conj(Conj::No, w.as_mut(), par, stack);
             let a22 = Mat::from_fn(b, b, |i, j| vals[off22 + i + b * j]);
-            let s = &a22 - &a21 * &w;
+            let s = &a22 - a21t.transpose() * &w;
             let finite = (0..b).all(|j| (0..b).all(|i| s[(i, j)].is_finite()));
             if !finite {
                 return Err("newton matrix: Schur complement not finite (A11 singular)".into());
@@ -287,10 +425,9 @@ impl Factorised {
         Ok(Self {
             n,
             border: b,
-            lu_symbolic: e.lu.clone(),
-            lu,
+            net,
             w,
-            a21,
+            a21t,
             schur,
         })
     }
@@ -306,30 +443,25 @@ impl Factorised {
             ));
         }
         let n1 = self.n - self.border;
-        let par = get_global_parallelism();
-        let mut mem = MemBuffer::try_new(self.lu_symbolic.solve_in_place_scratch::<f64>(1, par))
-            .map_err(|_| "newton matrix: out of memory for the solve".to_string())?;
-        let lu = faer::sparse::linalg::lu::LuRef::new_unchecked(&self.lu_symbolic, &self.lu);
         let (b1, b2) = b.split_at_mut(n1);
-        lu.solve_in_place_with_conj(
-            Conj::No,
-            MatMut::from_column_major_slice_mut(b1, n1, 1),
-            par,
-            MemStack::new(&mut mem),
-        );
+        self.net
+            .solve_in_place(MatMut::from_column_major_slice_mut(b1, n1, 1))?;
         if let Some(schur) = &self.schur {
             // b2 - A21 y, then x2 = S⁻¹ (b2 - A21 y), x1 = y - W x2.
             for (i, r) in b2.iter_mut().enumerate() {
-                *r -= (0..n1).map(|j| self.a21[(i, j)] * b1[j]).sum::<f64>();
+                let row = self.a21t.col_as_slice(i);
+                *r -= row.iter().zip(b1.iter()).map(|(a, y)| a * y).sum::<f64>();
             }
             schur.solve_in_place_with_conj(
                 Conj::No,
                 MatMut::from_column_major_slice_mut(b2, self.border, 1),
             );
-            for j in 0..self.border {
-                let xj = b2[j];
-                for (i, x) in b1.iter_mut().enumerate() {
-                    *x -= self.w[(i, j)] * xj;
+            for (j, &xj) in b2.iter().enumerate() {
+                if xj != 0.0 {
+                    let col = self.w.col_as_slice(j);
+                    for (x, wij) in b1.iter_mut().zip(col) {
+                        *x -= wij * xj;
+                    }
                 }
             }
         }
@@ -464,6 +596,7 @@ mod tests {
             }
             let f = Factorised::new(n, &t, &cache).unwrap();
             assert_eq!(f.border, BORDER);
+            assert!(matches!(f.net, NetBlock::Lu(..)), "nonsymmetric A11: LU");
             let mut x = b.clone();
             f.solve(&mut x).unwrap();
             let x_ref = dense_solution(n, &t, &b);
@@ -475,6 +608,45 @@ mod tests {
             );
             assert!(relative_residual(n, &t, &x, &b) < 1e-15);
         }
+    }
+
+    #[test]
+    fn symmetric_positive_definite_net_block_takes_cholesky_and_matches_a_dense_lu() {
+        let n = 40;
+        let t0 = bordered_matrix(n, 9);
+        // A11 <- A11 + A11ᵀ (diagonally dominant: positive definite); the border stays
+        // nonsymmetric.
+        let n1 = n - BORDER;
+        let mut t: Vec<(usize, usize, f64)> = Vec::new();
+        for &(i, j, v) in &t0 {
+            if i < n1 && j < n1 {
+                t.push((i, j, v));
+                t.push((j, i, v));
+            } else {
+                t.push((i, j, v));
+            }
+        }
+        let cache = SymbolicCache::default();
+        let f = Factorised::new(n, &t, &cache).unwrap();
+        assert!(matches!(f.net, NetBlock::Llt(_)), "{f:?}");
+        let b = sequence(13, n);
+        let mut x = b.clone();
+        f.solve(&mut x).unwrap();
+        let x_ref = dense_solution(n, &t, &b);
+        let diff: Vec<f64> = x.iter().zip(&x_ref).map(|(a, r)| a - r).collect();
+        assert!(inf_norm(&diff) < 1e-13 * inf_norm(&x_ref));
+        assert!(relative_residual(n, &t, &x, &b) < 1e-15);
+        // Symmetric but indefinite A11 (one diagonal entry negated): LLᵀ refuses, LU serves,
+        // and the answer is still the dense one.
+        let mut t_ind = t.clone();
+        t_ind.push((5, 5, -20.0));
+        let f = Factorised::new(n, &t_ind, &cache).unwrap();
+        assert!(matches!(f.net, NetBlock::Lu(..)), "{f:?}");
+        let mut x = b.clone();
+        f.solve(&mut x).unwrap();
+        let x_ref = dense_solution(n, &t_ind, &b);
+        let diff: Vec<f64> = x.iter().zip(&x_ref).map(|(a, r)| a - r).collect();
+        assert!(inf_norm(&diff) < 1e-12 * inf_norm(&x_ref));
     }
 
     #[test]
@@ -523,32 +695,47 @@ mod tests {
         plant.step_to(1.0).unwrap();
         let (n, t) = plant.newton_matrix();
         assert!(n > 2 * BORDER);
-        let cache = SymbolicCache::default();
-        let f = Factorised::new(n, &t, &cache).unwrap();
-        assert_eq!(f.border, BORDER);
+        // The same matrix with a friction-like nonsymmetric 3 x 3 block on two net slots (the
+        // velocity of slot 1 pushes slot 0 and not the reverse), which sends A11 to the LU.
+        let scale = t.iter().fold(0.0f64, |m, e| m.max(e.2.abs()));
+        let mut t_friction = t.clone();
+        for a in 0..3 {
+            for c in 0..3 {
+                t_friction.push((a, 3 + c, 0.05 * scale * (1.0 + (a * 3 + c) as f64 / 9.0)));
+            }
+        }
         let b = sequence(5, n);
-        let mut x = b.clone();
-        f.solve(&mut x).unwrap();
-        let res = relative_residual(n, &t, &x, &b);
-        assert!(res < 1e-12, "relative residual {res:e}");
-        // Reference: faer's sparse LU of the whole matrix (the former solver).
-        let trip: Vec<Triplet<usize, usize, f64>> =
-            t.iter().map(|&(i, j, v)| Triplet::new(i, j, v)).collect();
-        let a = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &trip).unwrap();
-        let lu = Lu::try_new_with_symbolic(
-            faer::sparse::linalg::solvers::SymbolicLu::try_new(a.symbolic()).unwrap(),
-            a.as_ref(),
-        )
-        .unwrap();
-        let mut x_ref = b.clone();
-        lu.solve_in_place(MatMut::from_column_major_slice_mut(&mut x_ref, n, 1));
-        let diff: Vec<f64> = x.iter().zip(&x_ref).map(|(a, r)| a - r).collect();
-        let rel = inf_norm(&diff) / inf_norm(&x_ref);
-        assert!(rel < 1e-10, "|x - x_ref| / |x_ref| = {rel:e}");
-        // A second factorisation through the warm cache gives the same numbers bit for bit.
-        let g = Factorised::new(n, &t, &cache).unwrap();
-        let mut y = b.clone();
-        g.solve(&mut y).unwrap();
-        assert_eq!(x, y);
+        for (case, t, cholesky) in [
+            ("plant", &t, true),
+            ("plant + friction", &t_friction, false),
+        ] {
+            let cache = SymbolicCache::default();
+            let f = Factorised::new(n, t, &cache).unwrap();
+            assert_eq!(f.border, BORDER);
+            assert_eq!(matches!(f.net, NetBlock::Llt(_)), cholesky, "{case}: {f:?}");
+            let mut x = b.clone();
+            f.solve(&mut x).unwrap();
+            let res = relative_residual(n, t, &x, &b);
+            assert!(res < 1e-12, "{case}: relative residual {res:e}");
+            // Reference: faer's sparse LU of the whole matrix (the former solver).
+            let trip: Vec<Triplet<usize, usize, f64>> =
+                t.iter().map(|&(i, j, v)| Triplet::new(i, j, v)).collect();
+            let a = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &trip).unwrap();
+            let lu = Lu::try_new_with_symbolic(
+                faer::sparse::linalg::solvers::SymbolicLu::try_new(a.symbolic()).unwrap(),
+                a.as_ref(),
+            )
+            .unwrap();
+            let mut x_ref = b.clone();
+            lu.solve_in_place(MatMut::from_column_major_slice_mut(&mut x_ref, n, 1));
+            let diff: Vec<f64> = x.iter().zip(&x_ref).map(|(a, r)| a - r).collect();
+            let rel = inf_norm(&diff) / inf_norm(&x_ref);
+            assert!(rel < 1e-10, "{case}: |x - x_ref| / |x_ref| = {rel:e}");
+            // A second factorisation through the warm cache gives the same numbers bit for bit.
+            let g = Factorised::new(n, t, &cache).unwrap();
+            let mut y = b.clone();
+            g.solve(&mut y).unwrap();
+            assert_eq!(x, y, "{case}");
+        }
     }
 }
