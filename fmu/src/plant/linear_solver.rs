@@ -265,7 +265,7 @@ enum NetBlock {
     /// Cholesky of its symmetric part.
     Llt(Llt<usize, f64>),
     /// LU with partial pivoting.
-    Lu(Arc<SymbolicLu<usize>>, NumericLu<usize, f64>),
+    Lu(Arc<SymbolicLu<usize>>, Box<NumericLu<usize, f64>>),
 }
 
 impl NetBlock {
@@ -394,7 +394,7 @@ impl Factorised {
                         Default::default(),
                     )
                     .map_err(|err| format!("newton matrix: LU failed ({err:?})"))?;
-                NetBlock::Lu(symbolic, lu)
+                NetBlock::Lu(symbolic, Box::new(lu))
             }
         };
         let (off12, off21, off22) = (e.nnz11, e.nnz11 + n1 * b, e.nnz11 + 2 * n1 * b);
@@ -512,6 +512,22 @@ mod tests {
             row_sum[i] += v.abs();
         }
         inf_norm(&r) / (inf_norm(&row_sum) * inf_norm(x))
+    }
+
+    /// Componentwise backward error `max_i |A x - b|_i / (|A| |x| + |b|)_i` (Oettli-Prager):
+    /// the smallest relative change of each entry of `A` and `b` that makes `x` exact.
+    fn componentwise_backward_error(
+        n: usize,
+        t: &[(usize, usize, f64)],
+        x: &[f64],
+        b: &[f64],
+    ) -> f64 {
+        let ax = apply(n, t, x);
+        let mut scale: Vec<f64> = b.iter().map(|v| v.abs()).collect();
+        for &(i, j, v) in t {
+            scale[i] += (v * x[j]).abs();
+        }
+        (0..n).fold(0.0f64, |m, i| m.max((ax[i] - b[i]).abs() / scale[i]))
     }
 
     /// The solution by faer's dense LU with full pivoting of the assembled matrix (independent
@@ -717,6 +733,12 @@ mod tests {
             f.solve(&mut x).unwrap();
             let res = relative_residual(n, t, &x, &b);
             assert!(res < 1e-12, "{case}: relative residual {res:e}");
+            let berr = componentwise_backward_error(n, t, &x, &b);
+            assert!(
+                berr < 1e-12,
+                "{case}: componentwise backward error {berr:e}"
+            );
+            eprintln!("{case}: n {n}, residual {res:.1e}, componentwise backward error {berr:.1e}");
             // Reference: faer's sparse LU of the whole matrix (the former solver).
             let trip: Vec<Triplet<usize, usize, f64>> =
                 t.iter().map(|&(i, j, v)| Triplet::new(i, j, v)).collect();
