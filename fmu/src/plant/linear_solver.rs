@@ -1,14 +1,16 @@
-//! The sparse linear solve of one Newton iteration: a bordered (Schur complement) LU of the
-//! coupled matrix, assembled from `(row, col, value)` triplets (duplicates summed).
+//! The sparse linear solve of one Newton iteration: a bordered (Schur complement) factorisation
+//! of the coupled matrix, assembled from `(row, col, value)` triplets (duplicates summed).
 //!
 //! # Why bordered
 //! The plant's unknowns are `[v_f (3 per free net slot) | v_sc, w_sc | v_t, w_t]`. The
 //! spacecraft's six columns and rows couple to every net slot (each slave slot follows the
 //! spacecraft pose), so they are dense. A general sparse LU with partial pivoting bounds its fill
 //! by the pattern of `Aᵀ A`, in which one dense row makes every column a neighbour of every other:
-//! faer's LU of the whole 2 m matrix (1,068 unknowns) was a dense LU in disguise (24 ms). Without
-//! the trailing [`BORDER`] rigid-body unknowns the net-slot block `A11` is a banded-ish FEM
-//! matrix, and its sparse LU costs a tenth of that.
+//! faer's LU of the whole 2 m matrix (1,068 unknowns) was a dense LU in disguise. Without the
+//! trailing [`BORDER`] rigid-body unknowns the net-slot block `A11` is a banded-ish FEM matrix.
+//! Measured by `benches/plant_solver.rs` (numeric factorisation with the symbolic analysis
+//! cached; 2-core machine): 2 m mesh 25 ms whole-matrix LU, 2.4 ms bordered; 1 m mesh
+//! (4,740 unknowns) 213 ms and 11 ms; one solve 0.46 ms and 0.06 ms, 2.8 ms and 0.4 ms.
 //!
 //! # The scheme (block Gaussian elimination, exact up to roundoff)
 //! With `A = [A11 A12; A21 A22]`, `A22` the `BORDER x BORDER` rigid-body block:
@@ -24,24 +26,24 @@
 //!
 //! - if `A11` is symmetric to roundoff (`max |a_ij - a_ji| <= SYMMETRY_TOL max |a_ij|`), its
 //!   symmetric part is factorised by faer's sparse Cholesky `LLᵀ` (AMD ordering; at 1 m a quarter
-//!   of the LU's time, as its fill follows `A11`'s pattern, not `Aᵀ A`'s); the solution is then
+//!   of `A11`'s LU time, as its fill follows `A11`'s pattern, not `Aᵀ A`'s); the solution is then
 //!   that of a matrix within `SYMMETRY_TOL |A|` of `A`, i.e. exact up to roundoff;
 //! - otherwise, or if `LLᵀ` finds the symmetric part not positive definite, faer's sparse LU
 //!   (COLAMD column ordering, partial pivoting).
 //!
-//! Should `A11` fail both, the whole matrix is factorised by faer's sparse LU
-//! instead (the former solver; slower, same result). A matrix of at most `2 BORDER` unknowns is
+//! Should `A11` fail both (singular), the whole matrix is factorised by faer's sparse LU instead
+//! (the former solver; slower, same result). A matrix of at most `2 BORDER` unknowns is
 //! factorised whole.
 //!
 //! # Symbolic cache
 //! The symbolic work (the compressed pattern of `A11`, the position of every triplet in the
 //! value buffer and of each entry's transpose, the Cholesky's or LU's symbolic analysis, done
-//! when first needed) depends only on the list of `(row, col)` indices,
-//! which is the same from step to step while the contact set does not change: it is kept and
-//! reused when the next list is identical (compared entry by entry during the value scatter, so
-//! a different pattern can never be mistaken for the cached one). A factorisation with a warm
-//! cache is one pass over the triplets plus the numeric work. Results do not depend on whether the
-//! cache was hit (same pattern, same ordering).
+//! when first needed) depends only on the list of `(row, col)` indices, which is the same from
+//! step to step while the contact set does not change: it is kept and reused when the next list
+//! is identical (compared entry by entry during the value scatter, so a different pattern can
+//! never be mistaken for the cached one). A factorisation with a warm cache is one pass over the
+//! triplets plus the numeric work. Results do not depend on whether the cache was hit (same
+//! pattern, same ordering).
 
 use std::sync::{Arc, Mutex};
 
