@@ -77,15 +77,22 @@ struct SymbolicEntry {
     /// Position of `(j, i)` for the entry `(i, j)` of `A11`'s pattern; `None` if the pattern is
     /// not structurally symmetric.
     transpose: Option<Vec<usize>>,
-    /// Cholesky analysis (on first use); `Err` once the symmetric part of a matrix of this
-    /// pattern was found not positive definite (the LU then serves the pattern).
-    llt: Option<Result<SymbolicLlt<usize>, ()>>,
+    /// Cholesky analysis (on first use).
+    llt: Option<SymbolicLlt<usize>>,
     /// LU analysis (on first use).
     lu: Option<Arc<SymbolicLu<usize>>>,
 }
 
 impl SymbolicEntry {
-    fn new(n: usize, border: usize, triplets: &[(usize, usize, f64)]) -> Result<Self, String> {
+    /// The entry of `triplets`' pattern; the analyses of `previous` (transpose map, Cholesky,
+    /// LU) are kept if its `A11` pattern is the same (a changed contact set often changes only
+    /// the border's couplings).
+    fn new(
+        n: usize,
+        border: usize,
+        triplets: &[(usize, usize, f64)],
+        previous: Option<SymbolicEntry>,
+    ) -> Result<Self, String> {
         if n > u32::MAX as usize {
             return Err(format!(
                 "newton matrix: n = {n} unknowns exceed the index range"
@@ -144,6 +151,25 @@ impl SymbolicEntry {
                 (false, false) => off22 + (i - n1) + border * (j - n1),
             })
             .collect();
+        let same_a11 = previous.filter(|p| {
+            p.n == n
+                && p.border == border
+                && p.a11.col_ptr() == col_ptr.as_slice()
+                && p.a11.row_idx() == row_idx.as_slice()
+        });
+        if let Some(p) = same_a11 {
+            return Ok(Self {
+                n,
+                border,
+                index,
+                scatter,
+                nnz11,
+                a11: p.a11,
+                transpose: p.transpose,
+                llt: p.llt,
+                lu: p.lu,
+            });
+        }
         let transpose: Option<Vec<usize>> = (0..n1)
             .flat_map(|j| {
                 let (col_ptr, row_idx) = (&col_ptr, &row_idx);
@@ -183,9 +209,6 @@ impl SymbolicEntry {
         let Some(tr) = &self.transpose else {
             return Ok(None);
         };
-        if matches!(self.llt, Some(Err(()))) {
-            return Ok(None);
-        }
         let scale = a11.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let asym = a11
             .iter()
@@ -202,19 +225,13 @@ impl SymbolicEntry {
         if self.llt.is_none() {
             let s = SymbolicLlt::try_new(self.a11.as_ref(), Side::Lower)
                 .map_err(|e| format!("newton matrix: symbolic Cholesky failed ({e:?})"))?;
-            self.llt = Some(Ok(s));
+            self.llt = Some(s);
         }
-        let Some(Ok(symbolic)) = &self.llt else {
-            unreachable!("set above")
-        };
+        let symbolic = self.llt.as_ref().expect("set above");
         let m = SparseColMatRef::new(self.a11.as_ref(), &sym);
-        match Llt::try_new_with_symbolic(symbolic.clone(), m, Side::Lower) {
-            Ok(llt) => Ok(Some(llt)),
-            Err(_) => {
-                self.llt = Some(Err(()));
-                Ok(None)
-            }
-        }
+        // Not positive definite: `None`, the LU serves (tried again at every factorisation, so
+        // that the choice depends on this matrix only, not on the cache's history).
+        Ok(Llt::try_new_with_symbolic(symbolic.clone(), m, Side::Lower).ok())
     }
 
     fn value_len(&self) -> usize {
@@ -362,7 +379,7 @@ impl Factorised {
         let vals = match cached {
             Some(v) => v,
             None => {
-                let e = SymbolicEntry::new(n, border, triplets)?;
+                let e = SymbolicEntry::new(n, border, triplets, slot.take())?;
                 let v = e
                     .scatter_values(n, triplets)
                     .expect("the pattern it was built from");
@@ -606,11 +623,16 @@ mod tests {
         let cache = SymbolicCache::default();
         let mut t = bordered_matrix(n, 7);
         let b = sequence(11, n);
-        for round in 0..3 {
+        let mut lu_analysis = None;
+        for round in 0..4 {
             if round == 2 {
                 // A new pattern (one more coupling inside A11) with the same triplet count.
                 let last = t.len() - 1;
                 t[last] = (0, 20, 0.3);
+            }
+            if round == 3 {
+                // A new triplet list with the same A11 pattern (a duplicate): the analysis stays.
+                t.push((2, 2, 0.5));
             }
             let f = Factorised::new(n, &t, &cache).unwrap();
             assert_eq!(f.border, BORDER);
@@ -625,6 +647,12 @@ mod tests {
                 inf_norm(&diff)
             );
             assert!(relative_residual(n, &t, &x, &b) < 1e-15);
+            let slots = cache.0.lock().unwrap();
+            let lu = slots.bordered.as_ref().unwrap().lu.clone().unwrap();
+            if round == 3 {
+                assert!(Arc::ptr_eq(&lu, lu_analysis.as_ref().unwrap()));
+            }
+            lu_analysis = Some(lu);
         }
     }
 
