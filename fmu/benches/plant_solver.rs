@@ -10,7 +10,8 @@
 //! - `reference`: faer's general sparse LU of the whole matrix (COLAMD ordering, the solver the
 //!   plant used before the bordered scheme), assembled from the triplets by a cached argsort;
 //! - `Factorised`: the plant's solver ([`Factorised::new`] with a warm [`SymbolicCache`],
-//!   [`Factorised::solve`]),
+//!   [`Factorised::solve`]), its first factorisation (with the symbolic analysis) and one with
+//!   a new triplet list of the same net-block pattern (a contact-set change),
 //!
 //! and the relative residual `|A x - b|_inf / (|A|_inf |x|_inf)` of both and their relative
 //! difference. `NETPOCKET_SOLVER_MATRIX_DIR=<dir>` stores each stepped matrix there and reuses
@@ -187,13 +188,23 @@ fn bench(size: f64, t_step: f64) -> Result<(), String> {
         x.copy_from_slice(&b);
         f.solve(&mut x).expect("solves");
     });
+    // A new triplet list with the same net-block pattern at every call (what a change of the
+    // contact set that only touches the rigid-body couplings costs): alternate between the
+    // list and the list with one more (zero) duplicate of its last entry.
+    let mut t_alt = t.clone();
+    t_alt.push((t[t.len() - 1].0, t[t.len() - 1].1, 0.0));
+    let mut flip = false;
+    let relist_ms = time_ms(reps, || {
+        flip = !flip;
+        Factorised::new(n, if flip { &t_alt } else { &t }, &cache).expect("factorises")
+    });
     let diff = x
         .iter()
         .zip(&x_ref)
         .fold(0.0f64, |m, (a, r)| m.max((a - r).abs()))
         / x_ref.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     println!(
-        "  Factorised: first (with symbolic) {first_ms:.2} ms, factorisation {new_ms:.2} ms, solve {solve_ms:.3} ms, residual {:.1e}, |x - x_ref| / |x_ref| {diff:.1e}",
+        "  {f:?}: first (with symbolic) {first_ms:.2} ms, factorisation {new_ms:.2} ms, new triplet list with the same net-block pattern {relist_ms:.2} ms, solve {solve_ms:.3} ms, residual {:.1e}, |x - x_ref| / |x_ref| {diff:.1e}",
         relative_residual(n, &t, &x, &b)
     );
     Ok(())
