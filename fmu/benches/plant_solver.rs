@@ -14,7 +14,8 @@
 //!   a new triplet list of the same net-block pattern (a contact-set change),
 //!
 //! and the relative residual `|A x - b|_inf / (|A|_inf |x|_inf)` of both and their relative
-//! difference. `NETPOCKET_SOLVER_MATRIX_DIR=<dir>` stores each stepped matrix there and reuses
+//! difference; then the same for the matrix with a friction-like nonsymmetric coupling added
+//! (the solver's LU path). `NETPOCKET_SOLVER_MATRIX_DIR=<dir>` stores each stepped matrix there and reuses
 //! it on the next run (stepping the 1 m plant to 3 s takes a while).
 
 use std::time::Instant;
@@ -132,13 +133,33 @@ fn time_ms<R>(reps: usize, mut f: impl FnMut() -> R) -> f64 {
     times[reps / 2]
 }
 
+/// The matrix with a friction-like nonsymmetric 3 x 3 coupling between the first two net slots
+/// (slot 1's velocity pushes slot 0, not the reverse): the net block is no longer symmetric, so
+/// the plant's solver takes its LU path, as in contact with friction.
+fn with_friction(t: &Triplets) -> Triplets {
+    let scale = t.iter().fold(0.0f64, |m, e| m.max(e.2.abs()));
+    let mut out = t.clone();
+    for a in 0..3 {
+        for c in 0..3 {
+            out.push((a, 3 + c, 0.05 * scale * (1.0 + (a * 3 + c) as f64 / 9.0)));
+        }
+    }
+    out
+}
+
 fn bench(size: f64, t_step: f64) -> Result<(), String> {
     let (n, t) = plant_matrix(size, t_step)?;
+    bench_matrix(size, t_step, "", n, &t)?;
+    bench_matrix(size, t_step, " + friction", n, &with_friction(&t))
+}
+
+fn bench_matrix(size: f64, t_step: f64, case: &str, n: usize, t: &Triplets) -> Result<(), String> {
+    let t = t.clone();
     let idx: Vec<Pair<usize, usize>> = t.iter().map(|&(row, col, _)| Pair { row, col }).collect();
     let (symbolic, argsort) = SymbolicSparseColMat::try_new_from_indices(n, n, &idx)
         .map_err(|e| format!("assembly: {e:?}"))?;
     println!(
-        "mesh {size} m at t = {t_step} s: n = {n}, triplets = {}, nnz = {}",
+        "mesh {size} m at t = {t_step} s{case}: n = {n}, triplets = {}, nnz = {}",
         t.len(),
         symbolic.compute_nnz()
     );
