@@ -113,6 +113,15 @@ impl SymbolicEntry {
                 count[j + 1] += 1;
             }
         }
+        if let Some(p) = previous.filter(|p| p.n == n && p.border == border) {
+            if let Some(scatter) = p.map_onto(triplets) {
+                return Ok(Self {
+                    index,
+                    scatter,
+                    ..p
+                });
+            }
+        }
         for j in 0..n1 {
             count[j + 1] += count[j];
         }
@@ -151,25 +160,6 @@ impl SymbolicEntry {
                 (false, false) => off22 + (i - n1) + border * (j - n1),
             })
             .collect();
-        let same_a11 = previous.filter(|p| {
-            p.n == n
-                && p.border == border
-                && p.a11.col_ptr() == col_ptr.as_slice()
-                && p.a11.row_idx() == row_idx.as_slice()
-        });
-        if let Some(p) = same_a11 {
-            return Ok(Self {
-                n,
-                border,
-                index,
-                scatter,
-                nnz11,
-                a11: p.a11,
-                transpose: p.transpose,
-                llt: p.llt,
-                lu: p.lu,
-            });
-        }
         let transpose: Option<Vec<usize>> = (0..n1)
             .flat_map(|j| {
                 let (col_ptr, row_idx) = (&col_ptr, &row_idx);
@@ -191,6 +181,34 @@ impl SymbolicEntry {
             llt: None,
             lu: None,
         })
+    }
+
+    /// The value positions of `triplets` if their `A11` pattern is exactly this entry's (every
+    /// entry of `A11` inside this pattern and every entry of this pattern present), else `None`.
+    fn map_onto(&self, triplets: &[(usize, usize, f64)]) -> Option<Vec<usize>> {
+        let (n1, b) = (self.n - self.border, self.border);
+        let (col_ptr, row_idx) = (self.a11.col_ptr(), self.a11.row_idx());
+        let (off12, off21, off22) = (self.nnz11, self.nnz11 + n1 * b, self.nnz11 + 2 * n1 * b);
+        let mut covered = vec![false; self.nnz11];
+        let mut n_covered = 0;
+        let mut scatter = Vec::with_capacity(triplets.len());
+        for &(i, j, _) in triplets {
+            scatter.push(match (i < n1, j < n1) {
+                (true, true) => {
+                    let col = &row_idx[col_ptr[j]..col_ptr[j + 1]];
+                    let q = col_ptr[j] + col.binary_search(&i).ok()?;
+                    if !covered[q] {
+                        covered[q] = true;
+                        n_covered += 1;
+                    }
+                    q
+                }
+                (true, false) => off12 + i + n1 * (j - n1),
+                (false, true) => off21 + (i - n1) + b * j,
+                (false, false) => off22 + (i - n1) + b * (j - n1),
+            });
+        }
+        (n_covered == self.nnz11).then_some(scatter)
     }
 
     /// The LU analysis of `A11`'s pattern, computed on first use.
@@ -624,7 +642,7 @@ mod tests {
         let mut t = bordered_matrix(n, 7);
         let b = sequence(11, n);
         let mut lu_analysis = None;
-        for round in 0..4 {
+        for round in 0..5 {
             if round == 2 {
                 // A new pattern (one more coupling inside A11) with the same triplet count.
                 let last = t.len() - 1;
@@ -633,6 +651,10 @@ mod tests {
             if round == 3 {
                 // A new triplet list with the same A11 pattern (a duplicate): the analysis stays.
                 t.push((2, 2, 0.5));
+            }
+            if round == 4 {
+                // A strict subset of the A11 pattern: a new analysis (not the superset's).
+                t.retain(|e| *e != (0, 20, 0.3));
             }
             let f = Factorised::new(n, &t, &cache).unwrap();
             assert_eq!(f.border, BORDER);
@@ -649,8 +671,9 @@ mod tests {
             assert!(relative_residual(n, &t, &x, &b) < 1e-15);
             let slots = cache.0.lock().unwrap();
             let lu = slots.bordered.as_ref().unwrap().lu.clone().unwrap();
-            if round == 3 {
-                assert!(Arc::ptr_eq(&lu, lu_analysis.as_ref().unwrap()));
+            if round >= 2 {
+                let kept = Arc::ptr_eq(&lu, lu_analysis.as_ref().unwrap());
+                assert_eq!(kept, round == 3, "round {round}: analysis kept {kept}");
             }
             lu_analysis = Some(lu);
         }
