@@ -17,6 +17,12 @@ fn coarse() -> PlantParams {
     {
         net.buckling_load = nb;
     }
+    if let Some(sf) = std::env::var("NETPOCKET_ESCAPE_SHEAR")
+        .ok()
+        .and_then(|s| s.parse().ok())
+    {
+        net.shear_fraction = sf;
+    }
     PlantParams {
         net,
         ..PlantParams::default()

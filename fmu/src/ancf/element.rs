@@ -15,8 +15,12 @@
 //! Structural damping is stiffness-proportional in the Kelvin-Voigt sense: the resultants gain
 //! `beta (∂N/∂eps) eps_dot` and `beta (∂M/∂kappa) kappa_dot` with `eps_dot = B_m e_dot`,
 //! `kappa_dot = B_b e_dot`, so the damping force is `beta K_material(e) e_dot`. Its velocity
-//! tangent `beta K_material` is exact; its position derivative is kept only through the geometric
-//! terms (the rest is dropped, documented and harmless for the Newton convergence).
+//! tangent `beta K_material` is exact. Its position derivative keeps the geometric terms and the
+//! change of the membrane tangent with strain, `beta B_mᵀ D B_m` (`D` from
+//! [`PlateMaterial::membrane_tangent_rate`]): on the net's slack/taut switch the tangent changes
+//! a thousandfold within 1e-3 of strain, and without that term the plant's Jacobian was 10-30 %
+//! off on slack elements and Newton converged only linearly. Dropped: the change of the strain
+//! rate `B_m(e) e_dot` with `e` at fixed `e_dot` (relative size `beta |r_x dot|`, about 1e-4).
 
 use super::error::AncfError;
 use super::material::PlateMaterial;
@@ -243,6 +247,8 @@ pub fn internal_force_with(
             bb[a][1] = k.nhat * s.syy[a] + ux[1] * sy - uy[1] * sx;
             bb[a][2] = (k.nhat * s.sxy[a] + ux[2] * sy - uy[2] * sx) * 2.0;
         }
+        // The strain-rate derivative of the damping resultant's tangent (N/m), `beta D`.
+        let mut damping_rate = [[0.0; 3]; 3];
         if let (Some(ed), true) = (e_dot, beta != 0.0) {
             let mut epsd = [0.0; 3];
             let mut kapd = [0.0; 3];
@@ -252,6 +258,9 @@ pub fn internal_force_with(
                     epsd[i] += bm[a][i].dot(&va);
                     kapd[i] += bb[a][i].dot(&va);
                 }
+            }
+            if tangent.is_some() {
+                damping_rate = material.membrane_tangent_rate(&eps, &epsd);
             }
             for i in 0..3 {
                 for j in 0..3 {
@@ -278,13 +287,20 @@ pub fn internal_force_with(
         };
         let mat_coef = w * (req.stiffness + req.damping * beta);
         let geo_coef = w * req.stiffness;
+        // Membrane material matrix: C for the elastic and the velocity parts, plus the damping
+        // resultant's position derivative beta D.
+        let mut cme = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                cme[i][j] = mat_coef * cm[i][j] + geo_coef * beta * damping_rate[i][j];
+            }
+        }
         // C B_l per slot.
         let mut cbm = [[Vector3::zeros(); 3]; N_SHAPE];
         let mut cbb = [[Vector3::zeros(); 3]; N_SHAPE];
         for l in 0..N_SHAPE {
             for i in 0..3 {
-                cbm[l][i] =
-                    (bm[l][0] * cm[i][0] + bm[l][1] * cm[i][1] + bm[l][2] * cm[i][2]) * mat_coef;
+                cbm[l][i] = bm[l][0] * cme[i][0] + bm[l][1] * cme[i][1] + bm[l][2] * cme[i][2];
                 cbb[l][i] =
                     (bb[l][0] * cb[i][0] + bb[l][1] * cb[i][1] + bb[l][2] * cb[i][2]) * mat_coef;
             }
@@ -531,6 +547,73 @@ mod tests {
                 .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
             assert!(diff > 0.0 && diff < 1e-6 * scale, "{diff} vs {scale}");
         }
+    }
+
+    #[test]
+    fn damped_stiffness_tangent_is_position_jacobian_on_the_slack_switch() {
+        // Strains inside the 1e-3 slack band, where the membrane tangent changes fastest: the
+        // damping resultant beta C(eps) eps_dot has a large position derivative beta D.
+        // The plant's regularisation: slack band 1e-3, shear 1e-3, N_b = 5 N/m.
+        let net = NetPlate::with_regularisation(
+            1e-3,
+            0.05,
+            NetPlate::KEVLAR_E,
+            NetPlate::KEVLAR_DENSITY,
+            1e-2,
+            1e-3,
+            1e-3,
+            1e-2,
+        )
+        .unwrap()
+        .with_buckling_load(5.0)
+        .unwrap();
+        let (a, b) = (1.0, 1.0);
+        let t = ElementTable::new(a, b);
+        let e0 = flat_coords(a, b);
+        let r = ElementReference::new(&t, &e0).unwrap();
+        let e = perturbed(&e0, 1e-4, 1.0004);
+        let mut v = [[0.0; 3]; N_SHAPE];
+        for s in 0..N_SHAPE {
+            for c in 0..3 {
+                v[s][c] = 0.5 * wobble(200 + 3 * s + c);
+            }
+        }
+        let beta = 1e-3;
+        let force = |e: &ElementCoords| {
+            let mut f = [0.0; N_DOF];
+            internal_force(&t, &r, &net, e, Some(&v), beta, &mut f, None);
+            f
+        };
+        let mut f0 = [0.0; N_DOF];
+        let mut k = [[0.0; N_DOF]; N_DOF];
+        let req = TangentRequest {
+            stiffness: 1.0,
+            damping: 0.0,
+        };
+        internal_force(
+            &t,
+            &r,
+            &net,
+            &e,
+            Some(&v),
+            beta,
+            &mut f0,
+            Some((&mut k, req)),
+        );
+        let kscale = k.iter().flatten().fold(0.0f64, |x, y| x.max(y.abs()));
+        let h = 1e-9;
+        let mut worst: f64 = 0.0;
+        for d in 0..N_DOF {
+            let (mut ep, mut em) = (e, e);
+            ep[d / 3][d % 3] += h;
+            em[d / 3][d % 3] -= h;
+            let (fp, fm) = (force(&ep), force(&em));
+            for i in 0..N_DOF {
+                worst = worst.max(((fp[i] - fm[i]) / (2.0 * h) - k[i][d]).abs());
+            }
+        }
+        // What remains is the dropped strain-rate term, relative size beta |r_x dot| ~ 5e-4.
+        assert!(worst <= 2e-3 * kscale, "worst {worst:.3e} of {kscale:.3e}");
     }
 
     #[test]

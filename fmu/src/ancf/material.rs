@@ -24,6 +24,13 @@ pub trait PlateMaterial: Send + Sync + std::fmt::Debug {
     fn membrane_energy(&self, eps: &[f64; 3]) -> f64;
     /// Bending energy per unit area (J/m^2), with `dW/dkappa = M`.
     fn bending_energy(&self, kappa: &[f64; 3]) -> f64;
+    /// The rate of the membrane tangent along a strain rate, `D_ik = Σ_j (∂²N_i/∂eps_j ∂eps_k)
+    /// eps_dot_j` (N/m): the position derivative of the Kelvin-Voigt damping resultant
+    /// `beta (∂N/∂eps) eps_dot` is `beta D`. Must be symmetric. Zero (the default) for a law
+    /// linear in the strain.
+    fn membrane_tangent_rate(&self, _eps: &[f64; 3], _eps_dot: &[f64; 3]) -> Voigt3 {
+        [[0.0; 3]; 3]
+    }
 }
 
 fn mat_vec(c: &Voigt3, v: &[f64; 3]) -> [f64; 3] {
@@ -296,6 +303,22 @@ impl NetPlate {
         )
     }
 
+    /// `d^2 N / d eps^2` over A11 at strain `e` (1): `(1 - c)/delta` on the tension ramp,
+    /// `-2 c^2 t (1 - t^2) / n_b` on the saturating compressive branch (`t = tanh(c e / n_b)`,
+    /// `n_b = N_b / A11`), zero where the law is linear.
+    fn thread_curvature(&self, e: f64) -> f64 {
+        let (c, d) = (self.compression_fraction, self.smoothing_strain);
+        if e > 0.0 {
+            return if e < d { (1.0 - c) / d } else { 0.0 };
+        }
+        if c == 0.0 || !self.buckling_load.is_finite() {
+            return 0.0;
+        }
+        let nb = self.buckling_load / self.a11;
+        let t = (c * e / nb).tanh();
+        -2.0 * c * c * t * (1.0 - t * t) / nb
+    }
+
     /// The compressive branch (`e <= 0`) over A11: `c e` saturated at `-N_b / A11` by a tanh.
     fn compressed(&self, e: f64) -> (f64, f64, f64) {
         let c = self.compression_fraction;
@@ -353,6 +376,13 @@ impl PlateMaterial for NetPlate {
     fn bending_energy(&self, kappa: &[f64; 3]) -> f64 {
         0.5 * self.d11 * (kappa[0] * kappa[0] + kappa[1] * kappa[1])
             + 0.5 * self.twist_fraction * self.d11 * kappa[2] * kappa[2]
+    }
+    fn membrane_tangent_rate(&self, eps: &[f64; 3], eps_dot: &[f64; 3]) -> Voigt3 {
+        // Each thread direction is its own law N_i(eps_i): D is diagonal.
+        let mut d = [[0.0; 3]; 3];
+        d[0][0] = self.a11 * self.thread_curvature(eps[0]) * eps_dot[0];
+        d[1][1] = self.a11 * self.thread_curvature(eps[1]) * eps_dot[1];
+        d
     }
 }
 
@@ -481,6 +511,39 @@ mod tests {
         let ei = NetPlate::KEVLAR_E * std::f64::consts::PI * 1e-12 / 64.0;
         let pe = std::f64::consts::PI.powi(2) * ei / 0.05f64.powi(3);
         assert!((net.euler_buckling_load() - pe).abs() <= 1e-9 * pe);
+    }
+
+    #[test]
+    fn tangent_rate_is_the_strain_derivative_of_the_tangent() {
+        for net in [
+            NetPlate::kevlar_default(),
+            NetPlate::kevlar_default().with_buckling_load(5.0).unwrap(),
+        ] {
+            let rate = [0.3, -0.2, 0.1];
+            // Ramp, knee of the saturating branch, linear part, deep compression.
+            for eps in [[4e-4, 2e-4, 1e-4], [-3e-4, -1e-4, 0.0], [2e-3, -2e-5, 0.0]] {
+                let d = net.membrane_tangent_rate(&eps, &rate);
+                for k in 0..3 {
+                    let h = 1e-9;
+                    let (mut p, mut q) = (eps, eps);
+                    p[k] += h;
+                    q[k] -= h;
+                    let (_, cp) = net.membrane(&p);
+                    let (_, cq) = net.membrane(&q);
+                    for i in 0..3 {
+                        let fd: f64 = (0..3)
+                            .map(|j| (cp[i][j] - cq[i][j]) / (2.0 * h) * rate[j])
+                            .sum();
+                        let tol = 1e-5 * net.membrane_stiffness() / net.smoothing_strain;
+                        assert!(
+                            (fd - d[i][k]).abs() <= tol,
+                            "{eps:?} {i}{k}: {fd} vs {}",
+                            d[i][k]
+                        );
+                    }
+                }
+            }
+        }
     }
 
     #[test]

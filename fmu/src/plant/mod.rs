@@ -683,6 +683,21 @@ impl Plant {
         (self.unknowns(), triplets)
     }
 
+    /// The coupled residual of the next internal step at unknowns `u` (the end-of-step
+    /// velocities, ordered as [`Plant::newton_matrix`]'s columns), with the contact approach
+    /// speeds of a fresh step. With [`Plant::newton_matrix`], for finite-difference checks of the
+    /// Jacobian.
+    pub fn newton_residual(&self, u: &[f64]) -> Vec<f64> {
+        let mut memory = self.state.contact_v0.clone();
+        self.evaluate(&self.state, self.params.solver.step, u, &mut memory, None)
+            .residual
+    }
+
+    /// Newton's starting point of the next step (see [`Plant::newton_residual`]).
+    pub fn newton_start(&self) -> Vec<f64> {
+        self.initial_guess().0
+    }
+
     /// One internal step of `h` (s) from the current state; the state is untouched.
     ///
     /// Newton on the coupled residual with a reused factorisation (modified Newton) while it
