@@ -487,6 +487,7 @@ pub static REAL_OUTPUTS: &[RealOutput] = &[
     RealOutput { name: "rods.angle", len: 1, unit: "rad", description: "rod fold angle theta(t) (0 open, theta_close at full closure)", value: |p, _, _| p.params.rods.rod_angle(p.time()).value },
     RealOutput { name: "winch.tension", len: 1, unit: "N", description: "tension of the winch closing line (0 when winch.enabled is false)", value: |p, _, _| p.outputs().winch_tension },
     RealOutput { name: "solver.last_residual", len: 1, unit: "N.s", description: "Newton residual norm at the end of the last internal step", value: |p, _, _| p.stats().last_residual },
+    RealOutput { name: "contact.face_force", len: 1, unit: "N", description: "normal force of the spacecraft's front face (the root-ring plane) on the target, 0 when apart", value: |p, _, _| p.outputs().face_force },
 ];
 
 /// An Integer output.

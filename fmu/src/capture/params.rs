@@ -115,17 +115,19 @@ pub struct NetParams {
     pub youngs_modulus: f64,
     /// Density of the thread rho (kg/m^3), Kevlar 49: 1440.
     pub density: f64,
-    /// In-plane shear stiffness as a fraction of A11 (-): a square net trellises, 1e-2.
+    /// In-plane shear stiffness as a fraction of A11 (-): a square net trellises, 1e-3 (the
+    /// design note's 1e-2 stored most of the folded pocket's strain energy, 400 J at 5.5 s of
+    /// the escape scenario, and fed a twisting of the pocket that grew 18,000x over 5-5.75 s).
     pub shear_fraction: f64,
     /// Compressive stiffness as a fraction of the tensile one (-): threads buckle, 1e-2 (at 1e-3
     /// the slack, wrinkling net stalls Newton and triples the run time of the escape scenario).
     pub compression_fraction: f64,
     /// Buckling load of the threads per unit width N_b (N/m): the compressive resultant
     /// saturates at -N_b (`N = -N_b tanh(c A11 |eps| / N_b)`, ancf/material.rs), since a real
-    /// net cannot push. Default 1e30, in effect no saturation (the linear `c A11 eps`): a few
-    /// N/m (5) or the 480 N/m Euler load of a 50 mm Kevlar span did not yet make the 20 s
-    /// escape scenario capture the target (Newton slows to a stall near 5-6 s at 5 N/m; at
-    /// 480 N/m the net still stores ~10 kJ and throws the target at 6.2 s).
+    /// net cannot push. Default 5 N/m (assumption): about 1 % of the 480 N/m Euler load of a
+    /// solid 1 mm Kevlar rod over one 50 mm mesh, which bounds a twisted yarn's from above; the
+    /// linear law (1e30) let the closing rods squeeze ~10 kJ into the folded pocket, which threw
+    /// the target out at 3 m/s at first contact.
     pub buckling_load: f64,
     /// Strain band over which the tension-only law switches smoothly (-), 1e-3 (same reason).
     pub slack_band: f64,
@@ -142,9 +144,9 @@ impl Default for NetParams {
             mesh_spacing: 0.05,
             youngs_modulus: 124e9,
             density: 1440.0,
-            shear_fraction: 1e-2,
+            shear_fraction: 1e-3,
             compression_fraction: 1e-2,
-            buckling_load: 1e30,
+            buckling_load: 5.0,
             slack_band: 1e-3,
             rayleigh_beta: 1e-3,
         }

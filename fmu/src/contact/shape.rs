@@ -21,7 +21,7 @@ use super::ContactError;
 use nalgebra::{Matrix3, Vector3};
 use parry3d_f64::math::Vector as PVec;
 use parry3d_f64::query::PointQuery;
-use parry3d_f64::shape::{ConvexPolyhedron, Cuboid, Cylinder, Shape};
+use parry3d_f64::shape::{ConvexPolyhedron, Cuboid, Cylinder, Shape, SupportMap};
 
 /// The geometry of a rigid target, in its body frame (origin at the centre of mass).
 #[derive(Clone, Debug)]
@@ -126,6 +126,25 @@ impl TargetShape {
             Self::Box(c) => c.half_extents.length(),
             Self::Cylinder(c) => c.half_height.hypot(c.radius),
             Self::ConvexMesh(m) => m.points().iter().map(|p| p.length()).fold(0.0, f64::max),
+        }
+    }
+
+    /// The point of the shape farthest along `dir` (body frame, m; `dir` need not be a unit
+    /// vector): the support function, parry's `SupportMap::local_support_point` (analytic for
+    /// the sphere). On a face or edge normal to `dir` any point of it may be returned.
+    pub fn support_point(&self, dir: &Vector3<f64>) -> Vector3<f64> {
+        match self {
+            Self::Sphere { radius } => {
+                let d = dir.norm();
+                if d > 0.0 {
+                    dir * (*radius / d)
+                } else {
+                    Vector3::zeros()
+                }
+            }
+            Self::Box(c) => from_parry(c.local_support_point(to_parry(dir))),
+            Self::Cylinder(c) => from_parry(c.local_support_point(to_parry(dir))),
+            Self::ConvexMesh(m) => from_parry(m.local_support_point(to_parry(dir))),
         }
     }
 
@@ -235,6 +254,22 @@ mod tests {
         assert!((pr.normal - p / p.norm()).norm() < 1e-15);
         assert!((pr.normal_gradient - fd_normal_gradient(&s, &p)).norm() < 1e-7);
         assert!(s.probe(&Vector3::new(3.0, 0.0, 0.0)).penetration < 0.0);
+    }
+
+    #[test]
+    fn support_points_are_the_farthest_points_along_a_direction() {
+        let dir = Vector3::new(0.3, 1.0, -0.2);
+        let s = TargetShape::sphere(2.0).unwrap().support_point(&dir);
+        assert!((s - dir.normalize() * 2.0).norm() < 1e-15);
+        // Box: the vertex with the signs of dir.
+        let b = TargetShape::cuboid(Vector3::new(1.0, 2.0, 3.0))
+            .unwrap()
+            .support_point(&dir);
+        assert!((b - Vector3::new(1.0, 2.0, -3.0)).norm() < 1e-12);
+        // Cylinder about y: the rim point of the +y cap in the direction of dir's xz part.
+        let c = TargetShape::cylinder(1.5, 0.5).unwrap().support_point(&dir);
+        let xz = Vector3::new(0.3, 0.0, -0.2).normalize() * 0.5;
+        assert!((c - Vector3::new(xz.x, 1.5, xz.z)).norm() < 1e-12, "{c:?}");
     }
 
     #[test]

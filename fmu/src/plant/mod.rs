@@ -32,6 +32,7 @@ pub mod attachment;
 pub mod body;
 pub mod linear_solver;
 pub mod net_contact;
+pub mod root_face;
 
 use std::sync::Arc;
 
@@ -53,6 +54,7 @@ use attachment::{Attachment, SlotKind, SlotRole};
 use body::{skew, BodyState, MassProperties};
 use linear_solver::{Factorised, SymbolicCache};
 use net_contact::{ContactModel, ContactSummary};
+use root_face::RootFace;
 
 /// Why the plant refused or stopped.
 #[derive(Debug, Clone, PartialEq)]
@@ -115,6 +117,9 @@ pub struct StepOutputs {
     pub contact_torque_true: Vector3<f64>,
     /// Winch tension (N).
     pub winch_tension: f64,
+    /// Normal force of the spacecraft's front face on the target (N), 0 when apart
+    /// ([`root_face`]).
+    pub face_force: f64,
 }
 
 /// Solver statistics.
@@ -166,6 +171,7 @@ pub struct Plant {
     sc_mass: MassProperties,
     target_mass: MassProperties,
     contact: ContactModel,
+    root_face: RootFace,
     winch: Option<(Vec<usize>, ClosingLine)>,
     state: PlantState,
     estimator: TorqueEstimator,
@@ -290,6 +296,10 @@ impl Plant {
         let mut target = BodyState::at(Vector3::from(t.r0));
         target.v = Vector3::from(t.v0);
         target.w = Vector3::from(t.w0);
+        let root_face = RootFace {
+            y_root: p.rods.y_root,
+            radius: p.rods.circumradius(),
+        };
         let contact = ContactModel::new(&p.contact, &t.shape, &mesh)
             .map_err(|e| param_err("contact.stiffness", e))?;
         let winch = if p.winch.enabled {
@@ -310,7 +320,8 @@ impl Plant {
         } else {
             Some(VtkWriter::new(&p.vtk.dir, p.vtk.interval).map_err(|e| param_err("vtk_dir", e))?)
         };
-        let n_points = contact.point_count();
+        // One approach speed per net sample point, and the last for the spacecraft's face.
+        let n_points = contact.point_count() + 1;
         let state = PlantState {
             t: 0.0,
             x,
@@ -332,6 +343,7 @@ impl Plant {
             sc_mass,
             target_mass,
             contact,
+            root_face,
             winch,
             state,
             estimator,
@@ -1049,6 +1061,107 @@ impl Plant {
         );
         scale = scale.max(h * f_contact);
 
+        // Contact of the target with the spacecraft's front face, at the θ-point; its 12x12
+        // Jacobian block over the two bodies' unknowns by central differences.
+        // The approach speed at first contact, frozen for the contact's duration (the last slot
+        // of the contact memory), as for the net's sample points.
+        let face_slot = memory.len() - 1;
+        let face_v0 = {
+            let v3 = |i: usize| Vector3::new(u[i], u[i + 1], u[i + 2]);
+            let theta_point = |b: &BodyState, v: Vector3<f64>, w: Vector3<f64>| {
+                b.advanced(
+                    h * th,
+                    1.0,
+                    &((1.0 - th) * b.v + th * v),
+                    &((1.0 - th) * b.w + th * w),
+                )
+            };
+            let sc = theta_point(&s0.sc, v3(isc), v3(isc + 3));
+            let tg = theta_point(&s0.target, v3(itg), v3(itg + 3));
+            let (_, _, shape) = self.contact.laws();
+            match self.root_face.approach_rate(shape, &sc, &tg) {
+                Some(_) if memory[face_slot] > 0.0 => memory[face_slot],
+                Some(rate) => {
+                    let (law, _, _) = self.contact.laws();
+                    memory[face_slot] = rate.max(law.min_approach_speed);
+                    memory[face_slot]
+                }
+                None => 0.0,
+            }
+        };
+        if face_v0 > 0.0 {
+            contact_v0[face_slot] = face_v0;
+        }
+        let face_at = |u: &[f64]| -> Option<root_face::FaceContact> {
+            let v3 = |i: usize| Vector3::new(u[i], u[i + 1], u[i + 2]);
+            let theta_point = |b: &BodyState, v: Vector3<f64>, w: Vector3<f64>| {
+                b.advanced(
+                    h * th,
+                    1.0,
+                    &((1.0 - th) * b.v + th * v),
+                    &((1.0 - th) * b.w + th * w),
+                )
+            };
+            let sc = theta_point(&s0.sc, v3(isc), v3(isc + 3));
+            let tg = theta_point(&s0.target, v3(itg), v3(itg + 3));
+            let (law, friction, shape) = self.contact.laws();
+            self.root_face
+                .contact(shape, law, friction, &sc, &tg, Some(face_v0))
+        };
+        // The face's impulses on the rows [v_sc, w_sc, v_t, w_t] (to be added to the residual).
+        let face_rows = |u: &[f64]| -> [f64; 12] {
+            let mut r = [0.0; 12];
+            let Some(c) = face_at(u) else {
+                return r;
+            };
+            let v3 = |i: usize| Vector3::new(u[i], u[i + 1], u[i + 2]);
+            let b = |s: &BodyState, v: Vector3<f64>, w: Vector3<f64>| {
+                s.advanced(
+                    h * th,
+                    1.0,
+                    &((1.0 - th) * s.v + th * v),
+                    &((1.0 - th) * s.w + th * w),
+                )
+            };
+            let sc = b(&s0.sc, v3(isc), v3(isc + 3));
+            let tg = b(&s0.target, v3(itg), v3(itg + 3));
+            let parts = [
+                h * c.on_target,
+                -h * c.spacecraft_torque_body(&sc),
+                -h * c.on_target,
+                -h * c.target_torque_body(&tg),
+            ];
+            for (k, part) in parts.iter().enumerate() {
+                r[3 * k..3 * k + 3].copy_from_slice(part.as_slice());
+            }
+            r
+        };
+        let face = face_at(u);
+        let face_impulse = face_rows(u);
+        if let Some(c) = &face {
+            outputs.face_force = c.normal_force;
+            contact_pairs.push((c.point, -c.on_target));
+            scale = scale.max(h * c.on_target.norm());
+            if let Some(trip) = jac.as_deref_mut() {
+                let mut up = u.to_vec();
+                for col in 0..12 {
+                    let j = isc + col;
+                    let du = 1e-7 * (1.0 + u[j].abs());
+                    up[j] = u[j] + du;
+                    let rp = face_rows(&up);
+                    up[j] = u[j] - du;
+                    let rm = face_rows(&up);
+                    up[j] = u[j];
+                    for row in 0..12 {
+                        let d = (rp[row] - rm[row]) / (2.0 * du);
+                        if d != 0.0 {
+                            trip.push((isc + row, j, d));
+                        }
+                    }
+                }
+            }
+        }
+
         // Winch line on the mouth edge.
         if let Some((nodes, line)) = &self.winch {
             let r: Vec<Vector3<f64>> = nodes
@@ -1108,6 +1221,9 @@ impl Plant {
         let tr = jt * (tg1.w - s0.target.w) + h * wtt.cross(&(jt * wtt)) - h * target_torque_body;
         res[itg..itg + 3].copy_from_slice(tl.as_slice());
         res[itg + 3..itg + 6].copy_from_slice(tr.as_slice());
+        for (k, f) in face_impulse.iter().enumerate() {
+            res[isc + k] += f;
+        }
         for part in [
             m * (sc1.v - s0.sc.v),
             h * s0.force,
@@ -1181,6 +1297,7 @@ impl Plant {
         w.vec3(&o.net_torque_on_sc);
         w.vec3(&o.contact_torque_true);
         w.f64(o.winch_tension);
+        w.f64(o.face_force);
         o.contact.write_state(w);
         // The origin of the reused Newton matrix (rebuilt on restore, bit for bit).
         w.u64(self.jacobian.is_some() as u64);
@@ -1209,7 +1326,7 @@ impl Plant {
                 self.mesh.dof_count()
             ));
         }
-        let points = self.contact.point_count();
+        let points = self.contact.point_count() + 1;
         let state = read_dynamic(&mut r, dofs, points)?;
         let mut estimator = self.estimator.clone();
         estimator.read_state(&mut r)?;
@@ -1233,6 +1350,7 @@ impl Plant {
             net_torque_on_sc: r.vec3("outputs")?,
             contact_torque_true: r.vec3("outputs")?,
             winch_tension: r.f64("outputs")?,
+            face_force: r.f64("outputs")?,
             contact: ContactSummary::read_state(&mut r)?,
         };
         let jacobian = if r.u64("newton matrix flag")? != 0 {

@@ -76,6 +76,11 @@ pub struct ContactModel {
 }
 
 impl ContactModel {
+    /// The normal law, the friction law and the target's shape (shared with the face contact).
+    pub(super) fn laws(&self) -> (&NormalLaw, &Friction, &ContactShape) {
+        (&self.law, &self.friction, &self.shape)
+    }
+
     /// The model for `params`, target `shape` and the sample grid on `mesh`'s elements.
     pub fn new(params: &ContactParams, shape: &TargetShape, mesh: &Mesh) -> Result<Self, String> {
         let damping = match params.damping_model {
