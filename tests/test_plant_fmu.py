@@ -164,11 +164,6 @@ def test_readme_fmpy_example_runs_as_printed(plant_fmu):
         os.chdir(cwd)
 
 
-@pytest.mark.xfail(reason="known physics fault (issue 6, open): with the net's residual compressive "
-                   "stiffness (net.compression_fraction 1e-2) the closing rods squeeze the folded net "
-                   "(strain energy 4.5 kJ at 5 s -> 11 kJ at 6.3 s); at first contact (6.05 s) it "
-                   "throws the target out at ~3 m/s and the spacecraft's spin about the pocket axis "
-                   "diverges. Not tuned away: reported.", strict=False)
 def test_escape_scenario_captures_and_tows_the_target(plant_dir):
     """The paper's escaping target (5 mm/s along -y) on the coarse mesh, 20 s."""
     p = Plant(plant_dir, {**coarse(plant_dir), "target.v0[2]": -0.005})

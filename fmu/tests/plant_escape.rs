@@ -59,7 +59,7 @@ fn run(plant: &mut Plant, t_end: f64, dt: f64, mut each: impl FnMut(&Plant)) {
 }
 
 #[test]
-#[ignore = "does not pass yet (issue 6): the folded net stores ~10 kJ, throws the target out at 6.2 s and the spacecraft spin about the pocket axis grows exponentially from roundoff already before contact (1e-11 rad/s at 5.5 s, 1e-7 at 6.0 s, 1.6e-3 at 6.75 s, with net.buckling_load 480 N/m as with the linear law); net.buckling_load 5 N/m stalls Newton near 5-6 s; NETPOCKET_ESCAPE_BUCKLING sets net.buckling_load for this run"]
+#[ignore = "slow: the 20 s scenario takes about 4 min in release (cargo test --release -p netpocket --test plant_escape -- --ignored); CI runs the same scenario through fmpy (tests/test_plant_fmu.py::test_escape_scenario_captures_and_tows_the_target)"]
 fn escape_target_is_captured_enclosed_and_towed() {
     let mut plant = Plant::new(coarse()).unwrap();
     let mut first_contact = None;

@@ -849,6 +849,7 @@ impl Plant {
                     return Err(format!("newton: non-finite residual at iteration {iter}"));
                 }
                 residual = ev.residual;
+                let assembled = clock.elapsed();
                 let f = Arc::new(Factorised::new(n, &triplets, &self.symbolic)?);
                 factor = Some(f.clone());
                 current = Some(Jacobian {
@@ -862,7 +863,11 @@ impl Plant {
                 });
                 factorisations += 1;
                 if trace {
-                    eprintln!("  factor {:?} trip {}", clock.elapsed(), triplets.len());
+                    eprintln!(
+                        "  factor {:?} (assembly {assembled:?}) trip {}",
+                        clock.elapsed(),
+                        triplets.len()
+                    );
                 }
             }
             let (inf_b, l2_b) = if refactor {
