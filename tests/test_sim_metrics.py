@@ -226,3 +226,24 @@ def test_tow_reference_rejects_bad_values():
         TowReference(direction=(0.0, 0.0, 0.0))
     with pytest.raises(ValueError, match="tow.duration: must be a positive"):
         TowReference(duration=0.0)
+
+
+def test_face_contact_metrics_report_the_strike_on_the_spacecraft():
+    """A recorded contact.face_force (the target on the spacecraft's front face) gives the
+    peak and the first strike time; a run without the column reports neither."""
+    from numpy.lib import recfunctions as rfn
+
+    from netpocket_sim.report import run_metrics
+
+    t = np.linspace(0.0, 20.0, 2001)
+    q = np.tile([1.0, 0.0, 0.0, 0.0], (len(t), 1))
+    r = np.zeros((len(t), 3))
+    base = _run_record(t, q, r, np.zeros(len(t)), (t >= 10.0).astype(np.int32))
+    # a half-sine strike of 6.5 kN over 18.52-18.60 s
+    face = np.where((t >= 18.52) & (t <= 18.60), 6500.0 * np.sin(np.pi * (t - 18.52) / 0.08), 0.0)
+    face = np.maximum(face, 0.0)
+    data = rfn.append_fields(base, "contact.face_force", face, usemask=False)
+    out = run_metrics(data)
+    assert out["face_force_max_N"] == pytest.approx(face.max(), rel=1e-12)
+    assert out["first_face_contact_s"] == pytest.approx(18.53, abs=1e-9)  # 18.52 has sin(0) = 0
+    assert "face_force_max_N" not in run_metrics(base)

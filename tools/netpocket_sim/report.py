@@ -190,6 +190,13 @@ def run_metrics(
     if force is not None:
         s = m.force_stats(t, force, t_tow, None)
         out.update(tow_force_max_N=s.max, tow_force_mean_N=s.mean, tow_force_rms_N=s.rms)
+    if "contact.face_force" in (data.dtype.names or ()):
+        # The target striking the spacecraft's front face (a collision on the spacecraft itself).
+        face = data["contact.face_force"].astype(float)
+        out["face_force_max_N"] = float(np.max(face)) if face.size else 0.0
+        hit = np.nonzero(face > 0.0)[0]
+        if hit.size:
+            out["first_face_contact_s"] = float(t[hit[0]])
     return out
 
 
@@ -208,6 +215,8 @@ _LABELS = {
     "tow_force_max_N": "contact force while towing, max (N)",
     "tow_force_mean_N": "contact force while towing, mean (N)",
     "tow_force_rms_N": "contact force while towing, RMS (N)",
+    "face_force_max_N": "target on the spacecraft's front face, max (N)",
+    "first_face_contact_s": "first target-face contact (s)",
 }
 
 
