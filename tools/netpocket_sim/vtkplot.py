@@ -191,9 +191,11 @@ def _tension_colours(tension: np.ndarray, norm, cmap) -> np.ndarray:
     return rgba
 
 
-def _draw(ax, t: float, grids: dict, norm, cmap, elev: float, azim: float) -> None:
-    """One frame into a 3-D axes: net faces coloured by tension, bodies translucent. All faces
-    go into one collection so mplot3d depth-sorts the net against the bodies."""
+def _draw(ax, t: float, grids: dict, norm, cmap, elev: float, azim: float,
+          bounds: tuple[np.ndarray, np.ndarray]) -> None:
+    """One frame into a 3-D axes: net faces coloured by tension, bodies translucent, within
+    the box `bounds` = (lower, upper corner, m). All faces go into one collection so mplot3d
+    depth-sorts the net against the bodies."""
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     net = grids["net"]
@@ -210,8 +212,7 @@ def _draw(ax, t: float, grids: dict, norm, cmap, elev: float, azim: float) -> No
     ])
     ax.add_collection3d(Poly3DCollection(faces, facecolors=colours, edgecolors=edges,
                                          linewidths=0.3))
-    pts = np.vstack([g["points"] for g in grids.values()])
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    lo, hi = bounds
     centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo).max() * 1.02
     ax.set_xlim(centre[0] - half, centre[0] + half)
     ax.set_ylim(centre[1] - half, centre[1] + half)
@@ -255,11 +256,15 @@ def render(pvd: str | Path, out_png: str | Path, time: float | Sequence[float] |
     frames = [load_frame(pvd, t) for t in times]
     tension = np.concatenate([g["net"]["cell_data"]["tension"] for _, g in frames])
     norm, cmap = _tension_scale(tension)
+    pts = np.vstack([g["points"] for _, grids in frames for g in grids.values()])
+    if not np.all(np.isfinite(pts)):
+        raise VtkError(f"{pvd}: a frame holds a point that is not finite")
+    bounds = (pts.min(axis=0), pts.max(axis=0))  # one scale for every panel
     n = len(frames)
     fig = plt.figure(figsize=(4.6 * n + 1.2, 5.0))
     for k, (t, grids) in enumerate(frames):
         ax = fig.add_subplot(1, n, k + 1, projection="3d")
-        _draw(ax, t, grids, norm, cmap, elev, azim)
+        _draw(ax, t, grids, norm, cmap, elev, azim, bounds)
         if titles is not None:
             ax.set_title(titles[k])
     bar = fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=fig.axes, shrink=0.6,
@@ -281,12 +286,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--time", type=float, action="append",
                     help="frame time (s), nearest frame drawn; repeat for several panels "
                          "(default: the last frame)")
+    ap.add_argument("--title", action="append",
+                    help="panel title, one per --time (default: t = ... s)")
     ap.add_argument("--elev", type=float, default=12.0, help="camera elevation (deg)")
     ap.add_argument("--azim", type=float, default=20.0, help="camera azimuth (deg)")
     ap.add_argument("--dpi", type=int, default=110)
     a = ap.parse_args(argv)
     try:
-        drawn = render(a.pvd, a.png, a.time, elev=a.elev, azim=a.azim, dpi=a.dpi)
+        drawn = render(a.pvd, a.png, a.time, elev=a.elev, azim=a.azim, dpi=a.dpi,
+                       titles=a.title)
     except VtkError as e:
         print(f"vtkplot: {e}", file=sys.stderr)
         return 2
