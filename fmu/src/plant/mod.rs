@@ -901,6 +901,57 @@ impl Plant {
         ))
     }
 
+    /// The spacecraft and the target at the θ-point of the unknowns `u`:
+    /// `x_θ = x0 + h θ v_θ`, `v_θ = (1 - θ) v0 + θ v1` (rates likewise).
+    fn bodies_at_theta(&self, s0: &PlantState, h: f64, u: &[f64]) -> (BodyState, BodyState) {
+        let th = self.theta;
+        let isc = 3 * self.attach.n_free;
+        let itg = isc + 6;
+        let v3 = |i: usize| Vector3::new(u[i], u[i + 1], u[i + 2]);
+        let at = |b: &BodyState, v: Vector3<f64>, w: Vector3<f64>| {
+            b.advanced(
+                h * th,
+                1.0,
+                &((1.0 - th) * b.v + th * v),
+                &((1.0 - th) * b.w + th * w),
+            )
+        };
+        (
+            at(&s0.sc, v3(isc), v3(isc + 3)),
+            at(&s0.target, v3(itg), v3(itg + 3)),
+        )
+    }
+
+    /// The front-face contact at the unknowns `u` (approach speed `v0`, m/s) and its impulses
+    /// on the rows `[v_sc, w_sc, v_t, w_t]` (N s; N m s), to be added to the residual.
+    fn face_impulses(
+        &self,
+        s0: &PlantState,
+        h: f64,
+        u: &[f64],
+        v0: f64,
+    ) -> (Option<root_face::FaceContact>, [f64; 12]) {
+        let mut rows = [0.0; 12];
+        let (sc, tg) = self.bodies_at_theta(s0, h, u);
+        let (law, friction, shape) = self.contact.laws();
+        let Some(c) = self
+            .root_face
+            .contact(shape, law, friction, &sc, &tg, Some(v0))
+        else {
+            return (None, rows);
+        };
+        let parts = [
+            h * c.on_target,
+            -h * c.spacecraft_torque_body(&sc),
+            -h * c.on_target,
+            -h * c.target_torque_body(&tg),
+        ];
+        for (k, part) in parts.iter().enumerate() {
+            rows[3 * k..3 * k + 3].copy_from_slice(part.as_slice());
+        }
+        (Some(c), rows)
+    }
+
     /// Residual of the coupled step at unknowns `u` and, if asked, the matrix triplets.
     ///
     /// `memory`: the step's contact approach speeds (see [`ContactModel::apply`]), filled in
@@ -1066,28 +1117,16 @@ impl Plant {
         );
         scale = scale.max(h * f_contact);
 
-        // Contact of the target with the spacecraft's front face, at the θ-point; its 12x12
-        // Jacobian block over the two bodies' unknowns by central differences.
-        // The approach speed at first contact, frozen for the contact's duration (the last slot
-        // of the contact memory), as for the net's sample points.
+        // Contact of the target with the spacecraft's front face, at the θ-point. The approach
+        // speed at first contact is frozen for the contact's duration (the last slot of the
+        // contact memory), as for the net's sample points.
         let face_slot = memory.len() - 1;
         let face_v0 = {
-            let v3 = |i: usize| Vector3::new(u[i], u[i + 1], u[i + 2]);
-            let theta_point = |b: &BodyState, v: Vector3<f64>, w: Vector3<f64>| {
-                b.advanced(
-                    h * th,
-                    1.0,
-                    &((1.0 - th) * b.v + th * v),
-                    &((1.0 - th) * b.w + th * w),
-                )
-            };
-            let sc = theta_point(&s0.sc, v3(isc), v3(isc + 3));
-            let tg = theta_point(&s0.target, v3(itg), v3(itg + 3));
-            let (_, _, shape) = self.contact.laws();
+            let (sc, tg) = self.bodies_at_theta(s0, h, u);
+            let (law, _, shape) = self.contact.laws();
             match self.root_face.approach_rate(shape, &sc, &tg) {
                 Some(_) if memory[face_slot] > 0.0 => memory[face_slot],
                 Some(rate) => {
-                    let (law, _, _) = self.contact.laws();
                     memory[face_slot] = rate.max(law.min_approach_speed);
                     memory[face_slot]
                 }
@@ -1097,53 +1136,9 @@ impl Plant {
         if face_v0 > 0.0 {
             contact_v0[face_slot] = face_v0;
         }
-        let face_at = |u: &[f64]| -> Option<root_face::FaceContact> {
-            let v3 = |i: usize| Vector3::new(u[i], u[i + 1], u[i + 2]);
-            let theta_point = |b: &BodyState, v: Vector3<f64>, w: Vector3<f64>| {
-                b.advanced(
-                    h * th,
-                    1.0,
-                    &((1.0 - th) * b.v + th * v),
-                    &((1.0 - th) * b.w + th * w),
-                )
-            };
-            let sc = theta_point(&s0.sc, v3(isc), v3(isc + 3));
-            let tg = theta_point(&s0.target, v3(itg), v3(itg + 3));
-            let (law, friction, shape) = self.contact.laws();
-            self.root_face
-                .contact(shape, law, friction, &sc, &tg, Some(face_v0))
-        };
-        // The face's impulses on the rows [v_sc, w_sc, v_t, w_t] (to be added to the residual).
-        let face_rows = |u: &[f64]| -> [f64; 12] {
-            let mut r = [0.0; 12];
-            let Some(c) = face_at(u) else {
-                return r;
-            };
-            let v3 = |i: usize| Vector3::new(u[i], u[i + 1], u[i + 2]);
-            let b = |s: &BodyState, v: Vector3<f64>, w: Vector3<f64>| {
-                s.advanced(
-                    h * th,
-                    1.0,
-                    &((1.0 - th) * s.v + th * v),
-                    &((1.0 - th) * s.w + th * w),
-                )
-            };
-            let sc = b(&s0.sc, v3(isc), v3(isc + 3));
-            let tg = b(&s0.target, v3(itg), v3(itg + 3));
-            let parts = [
-                h * c.on_target,
-                -h * c.spacecraft_torque_body(&sc),
-                -h * c.on_target,
-                -h * c.target_torque_body(&tg),
-            ];
-            for (k, part) in parts.iter().enumerate() {
-                r[3 * k..3 * k + 3].copy_from_slice(part.as_slice());
-            }
-            r
-        };
-        let face = face_at(u);
-        let face_impulse = face_rows(u);
+        let (face, face_impulse) = self.face_impulses(s0, h, u, face_v0);
         if let Some(c) = &face {
+            // Its 12x12 Jacobian block over the two bodies' unknowns by central differences.
             outputs.face_force = c.normal_force;
             contact_pairs.push((c.point, -c.on_target));
             scale = scale.max(h * c.on_target.norm());
@@ -1153,9 +1148,9 @@ impl Plant {
                     let j = isc + col;
                     let du = 1e-7 * (1.0 + u[j].abs());
                     up[j] = u[j] + du;
-                    let rp = face_rows(&up);
+                    let (_, rp) = self.face_impulses(s0, h, &up, face_v0);
                     up[j] = u[j] - du;
-                    let rm = face_rows(&up);
+                    let (_, rm) = self.face_impulses(s0, h, &up, face_v0);
                     up[j] = u[j];
                     for row in 0..12 {
                         let d = (rp[row] - rm[row]) / (2.0 * du);
