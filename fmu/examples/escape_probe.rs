@@ -60,10 +60,6 @@ fn main() {
     if std::env::var_os("LOAD").is_some() {
         plant.read_state(&std::fs::read(&file).unwrap()).unwrap();
     }
-    if std::env::var_os("FD").is_some() {
-        fd_check(&plant);
-        return;
-    }
     let t_save = env("T_SAVE");
     let t_end = env("T_END").unwrap_or(20.0);
     let clock = std::time::Instant::now();
@@ -92,20 +88,33 @@ fn main() {
             }
         }
     }
+    if std::env::var_os("FD").is_some() {
+        fd_check(&plant);
+    }
 }
 
 /// FD check of the Newton matrix at the start of the next step (FD=1).
 #[allow(dead_code)]
 pub fn fd_check(plant: &Plant) {
-    let (n, trip) = plant.newton_matrix();
+    let mut u0 = plant.newton_start();
+    let amp = env("FD_PERTURB").unwrap_or(0.0);
+    for (k, x) in u0.iter_mut().enumerate() {
+        *x += amp * ((k as f64 * 12.9898).sin() * 43758.5453).fract();
+    }
+    let (n, trip) = plant.newton_matrix_at(&u0);
     let mut a = vec![0.0; n * n];
     for (i, j, v) in trip {
         a[i * n + j] += v;
     }
-    let u0 = plant.newton_start();
     let r0 = plant.newton_residual(&u0);
     let mut cols: Vec<usize> = (n - 12..n).collect();
-    cols.extend((0..n - 12).step_by(37));
+    cols.extend(
+        (0..n - 12).step_by(if std::env::var_os("FD_ALL").is_some() {
+            1
+        } else {
+            37
+        }),
+    );
     for &j in &cols {
         let eps = 1e-6 * (1.0 + u0[j].abs());
         let mut up = u0.clone();

@@ -682,13 +682,17 @@ impl Plant {
     /// [`linear_solver::Factorised::new`] factorises. For benchmarks and tests of the linear
     /// solver on the plant's real matrices.
     pub fn newton_matrix(&self) -> (usize, Vec<(usize, usize, f64)>) {
-        let (u, _) = self.initial_guess();
+        self.newton_matrix_at(&self.initial_guess().0)
+    }
+
+    /// As [`Plant::newton_matrix`], at the unknowns `u` instead of Newton's starting point.
+    pub fn newton_matrix_at(&self, u: &[f64]) -> (usize, Vec<(usize, usize, f64)>) {
         let mut memory = self.state.contact_v0.clone();
         let mut triplets = Vec::new();
         self.evaluate(
             &self.state,
             self.params.solver.step,
-            &u,
+            u,
             &mut memory,
             Some(&mut triplets),
         );
