@@ -1,35 +1,18 @@
 //! Bench binary: wall time and real-time factor of the 20 s escape scenario (system.md) on the
-//! 2 m, 1 m and 0.5 m meshes, with a PD loop on the spacecraft (the same as the escape test).
+//! 2 m, 1 m and 0.5 m meshes, with the escape test's PD loop on the spacecraft
+//! (tests/common/pd_loop.rs).
 //! `cargo bench -p netpocket --bench escape [-- 2 1 0.5]` (element sizes in m; default 2 1).
 //! `NETPOCKET_BENCH_WALL` (s, default 900): a run still going after this wall time stops and
 //! reports how far it got; `NETPOCKET_BENCH_COMPRESSION` overrides `net.compression_fraction`.
 
 use std::time::Instant;
 
-use nalgebra::Vector3;
 use netpocket::capture::params::{NetParams, PlantParams};
 use netpocket::plant::Plant;
 
-fn pd(plant: &Plant) -> (Vector3<f64>, Vector3<f64>) {
-    let s = plant.state();
-    let p = &plant.params;
-    let m = p.spacecraft.mass + p.target.mass;
-    let (wn, zeta) = (0.5, 0.9);
-    let tow = p.sequence.tow_reference(s.t);
-    let r_ref = Vector3::new(0.0, tow.value, 0.0);
-    let v_ref = Vector3::new(0.0, tow.rate, 0.0);
-    let force = m
-        * (Vector3::new(0.0, tow.accel, 0.0)
-            - wn * wn * (s.sc.r - r_ref)
-            - 2.0 * zeta * wn * (s.sc.v - v_ref));
-    let q = s.sc.q.quaternion();
-    let qv = q.vector() * q.w.signum();
-    let j = Vector3::from(p.spacecraft.inertia);
-    (
-        force,
-        -j.component_mul(&(wn * wn * 2.0 * qv + 2.0 * zeta * wn * s.sc.w)),
-    )
-}
+#[path = "../tests/common/pd_loop.rs"]
+mod pd_loop;
+use pd_loop::pd;
 
 fn main() {
     let sizes: Vec<f64> = std::env::args()

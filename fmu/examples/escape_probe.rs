@@ -1,29 +1,15 @@
 //! Diagnostic: the escape scenario with the PD loop of tests/plant_escape.rs; saves the plant
 //! state at T_SAVE to STATE_FILE, or (LOAD=1) resumes from it. Env: NB, SHEAR, SB, CF, T_END.
-use nalgebra::{UnitQuaternion, Vector3};
 use netpocket::capture::params::{NetParams, PlantParams};
 use netpocket::capture::state_bytes::StateWriter;
 use netpocket::plant::Plant;
 
+#[path = "../tests/common/pd_loop.rs"]
+mod pd_loop;
+use pd_loop::pd;
+
 fn env(k: &str) -> Option<f64> {
     std::env::var(k).ok().and_then(|v| v.parse().ok())
-}
-
-fn pd(plant: &Plant) -> (Vector3<f64>, Vector3<f64>) {
-    let s = plant.state();
-    let p = &plant.params;
-    let m = p.spacecraft.mass + p.target.mass;
-    let (wn, zeta) = (0.5, 0.9);
-    let tow = p.sequence.tow_reference(s.t);
-    let r_ref = Vector3::new(0.0, tow.value, 0.0);
-    let v_ref = Vector3::new(0.0, tow.rate, 0.0);
-    let a_ref = Vector3::new(0.0, tow.accel, 0.0);
-    let force = m * (a_ref - wn * wn * (s.sc.r - r_ref) - 2.0 * zeta * wn * (s.sc.v - v_ref));
-    let q: UnitQuaternion<f64> = s.sc.q;
-    let qv = q.quaternion().vector() * q.quaternion().w.signum();
-    let j = Vector3::from(p.spacecraft.inertia);
-    let torque = -j.component_mul(&(wn * wn * 2.0 * qv + 2.0 * zeta * wn * s.sc.w));
-    (force, torque)
 }
 
 fn main() {

@@ -1,12 +1,15 @@
 //! The 20 s escape scenario on the coarse 2 m mesh (system.md): the target drifts out along -y
 //! at 5 mm/s, the rods close the mouth around it in 10 s, then the spacecraft tows it +1 m
-//! along y. A PD loop on the spacecraft, written here, holds the attitude and tracks the tow
-//! reference. Also: FMU state saved mid-capture resumes bit-identically.
+//! along y. A PD loop on the spacecraft (tests/common/pd_loop.rs) holds the attitude and
+//! tracks the tow reference. Also: FMU state saved mid-capture resumes bit-identically.
 
-use nalgebra::{UnitQuaternion, Vector3};
 use netpocket::capture::params::{NetParams, PlantParams};
 use netpocket::capture::state_bytes::StateWriter;
 use netpocket::plant::Plant;
+
+#[path = "common/pd_loop.rs"]
+mod pd_loop;
+use pd_loop::pd;
 
 /// The 2 m mesh; `NETPOCKET_ESCAPE_BUCKLING` (N/m), when set, saturates the net's compression.
 fn coarse() -> PlantParams {
@@ -27,24 +30,6 @@ fn coarse() -> PlantParams {
         net,
         ..PlantParams::default()
     }
-}
-
-/// PD on position (towards the tow reference) and attitude (towards identity).
-fn pd(plant: &Plant) -> (Vector3<f64>, Vector3<f64>) {
-    let s = plant.state();
-    let p = &plant.params;
-    let m = p.spacecraft.mass + p.target.mass;
-    let (wn, zeta) = (0.5, 0.9);
-    let tow = p.sequence.tow_reference(s.t);
-    let r_ref = Vector3::new(0.0, tow.value, 0.0);
-    let v_ref = Vector3::new(0.0, tow.rate, 0.0);
-    let a_ref = Vector3::new(0.0, tow.accel, 0.0);
-    let force = m * (a_ref - wn * wn * (s.sc.r - r_ref) - 2.0 * zeta * wn * (s.sc.v - v_ref));
-    let q: UnitQuaternion<f64> = s.sc.q;
-    let qv = q.quaternion().vector() * q.quaternion().w.signum();
-    let j = Vector3::from(p.spacecraft.inertia);
-    let torque = -j.component_mul(&(wn * wn * 2.0 * qv + 2.0 * zeta * wn * s.sc.w));
-    (force, torque)
 }
 
 fn run(plant: &mut Plant, t_end: f64, dt: f64, mut each: impl FnMut(&Plant)) {
