@@ -31,6 +31,16 @@ impl BodyState {
         }
     }
 
+    /// Velocity (m/s, inertial) of the material point now at `point` (m, inertial):
+    /// `v + R (w × Rᵀ (p - r))` (the twin of `RigidBodyState::point_velocity`).
+    pub fn point_velocity(&self, point: &Vector3<f64>) -> Vector3<f64> {
+        self.v
+            + self.q
+                * self
+                    .w
+                    .cross(&self.q.inverse_transform_vector(&(point - self.r)))
+    }
+
     /// The state after a θ-method step of `h` (s) ending with velocity `v1` and rates `w1`.
     pub fn advanced(&self, h: f64, theta: f64, v1: &Vector3<f64>, w1: &Vector3<f64>) -> Self {
         let vt = (1.0 - theta) * self.v + theta * v1;

@@ -94,14 +94,8 @@ impl RootFace {
         if delta <= 0.0 {
             return None;
         }
-        // Velocities of the two material points at p.
-        let v_t = target.v
-            + target.q
-                * target
-                    .w
-                    .cross(&target.q.inverse_transform_vector(&(p - target.r)));
-        let v_s = sc.v + sc.q * sc.w.cross(&sc.q.inverse_transform_vector(&(p - sc.r)));
-        let v_rel = v_t - v_s;
+        // Velocity of the target's material point at p relative to the spacecraft's.
+        let v_rel = target.point_velocity(&p) - sc.point_velocity(&p);
         let rate = n.dot(&v_rel);
         let v0 = v0_start.unwrap_or(rate).max(law.min_approach_speed);
         let nf = law.force(delta, rate, v0);
@@ -126,13 +120,7 @@ impl RootFace {
         if delta <= 0.0 {
             return None;
         }
-        let v_t = target.v
-            + target.q
-                * target
-                    .w
-                    .cross(&target.q.inverse_transform_vector(&(p - target.r)));
-        let v_s = sc.v + sc.q * sc.w.cross(&sc.q.inverse_transform_vector(&(p - sc.r)));
-        Some(n.dot(&(v_t - v_s)))
+        Some(n.dot(&(target.point_velocity(&p) - sc.point_velocity(&p))))
     }
 }
 
