@@ -386,6 +386,17 @@ mod tests {
         2.0 * (x - x.floor()) - 1.0
     }
 
+    /// Nodal velocities `amp * wobble(seed + 3 s + c)` (m/s, and 1/s for the slopes).
+    fn wobbly_velocities(amp: f64, seed: usize) -> ElementCoords {
+        let mut v = [[0.0; 3]; N_SHAPE];
+        for s in 0..N_SHAPE {
+            for c in 0..3 {
+                v[s][c] = amp * wobble(seed + 3 * s + c);
+            }
+        }
+        v
+    }
+
     fn perturbed(e0: &ElementCoords, amp: f64, stretch: f64) -> ElementCoords {
         let mut e = *e0;
         for s in 0..N_SHAPE {
@@ -572,12 +583,7 @@ mod tests {
         let e0 = flat_coords(a, b);
         let r = ElementReference::new(&t, &e0).unwrap();
         let e = perturbed(&e0, 1e-4, 1.0004);
-        let mut v = [[0.0; 3]; N_SHAPE];
-        for s in 0..N_SHAPE {
-            for c in 0..3 {
-                v[s][c] = 0.5 * wobble(200 + 3 * s + c);
-            }
-        }
+        let v = wobbly_velocities(0.5, 200);
         let beta = 1e-3;
         let force = |e: &ElementCoords| {
             let mut f = [0.0; N_DOF];
@@ -624,12 +630,7 @@ mod tests {
         let e0 = flat_coords(a, b);
         let r = ElementReference::new(&t, &e0).unwrap();
         let e = perturbed(&e0, 1e-3, 1.002);
-        let mut v = [[0.0; 3]; N_SHAPE];
-        for s in 0..N_SHAPE {
-            for c in 0..3 {
-                v[s][c] = 0.1 * wobble(100 + 3 * s + c);
-            }
-        }
+        let v = wobbly_velocities(0.1, 100);
         let beta = 1e-3;
         let mut f0 = [0.0; N_DOF];
         let mut c = [[0.0; N_DOF]; N_DOF];

@@ -1035,18 +1035,19 @@ impl Plant {
             let e = self.mesh.element_coords(&xt, el);
             let ed = self.mesh.element_coords(&vt, el);
             let mut f: ElementVector = [0.0; 36];
-            if let (Some(trip), Some(maps)) = (jac.as_deref_mut(), maps.as_ref()) {
-                let mut k: Box<ElementMatrix> = Box::new([[0.0; 36]; 36]);
-                internal_force(
-                    table,
-                    &self.mesh.element_references[el],
-                    &self.material,
-                    &e,
-                    Some(&ed),
-                    beta,
-                    &mut f,
-                    Some((&mut k, req)),
-                );
+            let mut k: Option<Box<ElementMatrix>> =
+                jac.is_some().then(|| Box::new([[0.0; 36]; 36]));
+            internal_force(
+                table,
+                &self.mesh.element_references[el],
+                &self.material,
+                &e,
+                Some(&ed),
+                beta,
+                &mut f,
+                k.as_deref_mut().map(|k| (k, req)),
+            );
+            if let (Some(trip), Some(maps), Some(k)) = (jac.as_deref_mut(), maps.as_ref(), &k) {
                 for a in 0..12 {
                     for b in 0..12 {
                         let mab = rho * table.unit_mass[a][b];
@@ -1062,17 +1063,6 @@ impl Plant {
                         push_block(trip, &ma, &mb, &blk);
                     }
                 }
-            } else {
-                internal_force(
-                    table,
-                    &self.mesh.element_references[el],
-                    &self.material,
-                    &e,
-                    Some(&ed),
-                    beta,
-                    &mut f,
-                    None,
-                );
             }
             for a in 0..12 {
                 let g = 9 * me.nodes[a / 3] + 3 * (a % 3);
