@@ -52,7 +52,10 @@ use faer::linalg::solvers::{FullPivLu, SolveCore};
 use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, SymbolicLu};
 use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
-use faer::{get_global_parallelism, Conj, Mat, MatMut, Side};
+use faer::{Conj, Mat, MatMut, Par, Side};
+
+// Sequential throughout (faer is built without rayon, see the workspace Cargo.toml): on these
+// matrices threads cost more than they bring, and the FMU must not start a pool in its host.
 
 /// Trailing unknowns eliminated by the Schur complement: the spacecraft's and the target's
 /// velocities and angular velocities (`v_sc, w_sc, v_t, w_t`), the last 12 of the plant's layout.
@@ -311,7 +314,7 @@ impl NetBlock {
         match self {
             NetBlock::Llt(llt) => llt.solve_in_place_with_conj(Conj::No, rhs),
             NetBlock::Lu(symbolic, numeric) => {
-                let par = get_global_parallelism();
+                let par = Par::Seq;
                 let req = symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par);
                 let mut mem = MemBuffer::try_new(req)
                     .map_err(|_| "newton matrix: out of memory for the solve".to_string())?;
@@ -416,7 +419,7 @@ impl Factorised {
             Some(llt) => NetBlock::Llt(llt),
             None => {
                 let symbolic = e.symbolic_lu()?;
-                let par = get_global_parallelism();
+                let par = Par::Seq;
                 let req = symbolic.factorize_numeric_lu_scratch::<f64>(par, Default::default());
                 let mut mem = MemBuffer::try_new(req)
                     .map_err(|_| "newton matrix: out of memory for the LU".to_string())?;
