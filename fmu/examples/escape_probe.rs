@@ -1,5 +1,10 @@
 //! Diagnostic: the escape scenario with the PD loop of tests/plant_escape.rs; saves the plant
-//! state at T_SAVE to STATE_FILE, or (LOAD=1) resumes from it. Env: NB, SHEAR, SB, CF, T_END.
+//! state at T_SAVE to STATE_FILE, or (LOAD=1) resumes from it, in communication steps of DT
+//! (s, 0.05) up to T_END. Parameters: ES, NB, SHEAR, SB, CF, VS, MU, RE, RI, NT, MI, H.
+//! At the end: FD=1 checks the Newton matrix's columns against finite differences,
+//! NEWTON_CMP=1 runs full Newton with the analytic and the finite-difference matrix,
+//! NEWTON_PATH=1 replays the solver's reuse-then-refactor path (see the functions' docs);
+//! PRINT_W=1 prints the spacecraft's rate after every communication step.
 use netpocket::capture::params::{NetParams, PlantParams};
 use netpocket::capture::state_bytes::StateWriter;
 use netpocket::plant::Plant;
@@ -29,6 +34,12 @@ fn main() {
     if let Some(v) = env("VS") {
         p.contact.stick_speed = v;
     }
+    if let Some(v) = env("RI") {
+        p.solver.rho_inf = v;
+    }
+    if let Some(v) = env("RE") {
+        p.contact.restitution = v;
+    }
     if let Some(v) = env("MU") {
         p.contact.friction = v;
     }
@@ -50,15 +61,26 @@ fn main() {
     let t_end = env("T_END").unwrap_or(20.0);
     let clock = std::time::Instant::now();
     let t0 = plant.time();
-    let n = ((t_end - t0) / 0.05).round() as usize;
+    let dt = env("DT").unwrap_or(0.05);
+    let n = ((t_end - t0) / dt).round() as usize;
     for k in 1..=n {
         let (f, tq) = pd(&plant);
         plant.set_inputs(f, tq).unwrap();
-        if let Err(e) = plant.step_to(t0 + k as f64 * 0.05) {
+        if let Err(e) = plant.step_to(t0 + k as f64 * dt) {
             println!("{e}");
             break;
         }
         let s = plant.state();
+        if std::env::var_os("PRINT_W").is_some() {
+            println!(
+                "t {:.4} w_sc {:+.6e} {:+.6e} {:+.6e} it {}",
+                s.t,
+                s.sc.w.x,
+                s.sc.w.y,
+                s.sc.w.z,
+                plant.stats().newton_iterations
+            );
+        }
         if k % 5 == 0 {
             let c = &plant.outputs().contact;
             println!("t {:5.2} tgt y {:+.4} v {:+.4} sc y {:+.4} pts {} F {:.1} pen {:.2e} wall {:.1?} it {} fac {} retries {}",
@@ -76,6 +98,12 @@ fn main() {
     }
     if std::env::var_os("FD").is_some() {
         fd_check(&plant);
+    }
+    if std::env::var_os("NEWTON_PATH").is_some() {
+        newton_path(&plant);
+    }
+    if std::env::var_os("NEWTON_CMP").is_some() {
+        newton_compare(&plant);
     }
 }
 
@@ -123,6 +151,146 @@ pub fn fd_check(plant: &Plant) {
         println!(
             "col {j}: worst row {} |fd-J| {:.3e} (fd {:.4e} J {:.4e}) col max {:.3e}",
             worst.0, worst.1, worst.2, worst.3, colmax
+        );
+    }
+}
+
+/// The dense Newton matrix at `u` with the step's approach speeds `memory` (filled in for
+/// points met for the first time, as in the plant's own iteration).
+fn analytic_matrix(plant: &Plant, u: &[f64], memory: &mut [f64]) -> nalgebra::DMatrix<f64> {
+    let (n, trip) = plant.newton_matrix_with_memory(u, memory);
+    let mut a = nalgebra::DMatrix::zeros(n, n);
+    for (i, j, v) in trip {
+        a[(i, j)] += v;
+    }
+    a
+}
+
+/// The central-difference matrix of the residual at `u`, the approach speeds frozen at `u`'s.
+fn fd_matrix(plant: &Plant, u: &[f64], memory: &mut [f64]) -> nalgebra::DMatrix<f64> {
+    plant.newton_residual_with_memory(u, memory);
+    let n = u.len();
+    let mut a = nalgebra::DMatrix::zeros(n, n);
+    for j in 0..n {
+        let eps = 1e-6 * (1.0 + u[j].abs());
+        let mut up = u.to_vec();
+        up[j] += eps;
+        let rp = plant.newton_residual_with_memory(&up, &mut memory.to_vec());
+        up[j] -= 2.0 * eps;
+        let rm = plant.newton_residual_with_memory(&up, &mut memory.to_vec());
+        for i in 0..n {
+            a[(i, j)] = (rp[i] - rm[i]) / (2.0 * eps);
+        }
+    }
+    a
+}
+
+/// Full Newton from the next step's start (NEWTON_CMP=1), once with the analytic matrix and
+/// once with the central-difference one, the approach speeds frozen as in the plant: the
+/// residual per iteration (quadratic convergence of both = an exact Jacobian).
+pub fn newton_compare(plant: &Plant) {
+    use nalgebra::DVector;
+    for (name, use_fd) in [("analytic", false), ("fd", true)] {
+        let mut memory = plant.contact_memory();
+        let mut u = plant.newton_start();
+        for it in 0..12 {
+            let r = DVector::from_vec(plant.newton_residual_with_memory(&u, &mut memory));
+            println!("{name} it {it} |r| {:.3e} at {}", r.amax(), r.iamax());
+            let a = if use_fd {
+                fd_matrix(plant, &u, &mut memory)
+            } else {
+                analytic_matrix(plant, &u, &mut memory)
+            };
+            let d = a.lu().solve(&r).expect("singular");
+            for (ui, di) in u.iter_mut().zip(d.iter()) {
+                *ui -= di;
+            }
+        }
+    }
+}
+
+/// The solver's path at one step (NEWTON_PATH=1): a fresh matrix at the start, three steps with
+/// it reused, then the fresh Newton step at that iterate solved with the plant's bordered solver,
+/// a dense LU of the analytic matrix and a dense LU of the central-difference matrix, and how
+/// far the membrane strains move in that step (crossings of the tension-only law's switches).
+pub fn newton_path(plant: &Plant) {
+    use nalgebra::DVector;
+    use netpocket::plant::linear_solver::{Factorised, SymbolicCache};
+    let cache = SymbolicCache::default();
+    let mut memory = plant.contact_memory();
+    let mut u = plant.newton_start();
+    let n = u.len();
+    let (_, t0) = plant.newton_matrix_with_memory(&u, &mut memory);
+    let f0 = Factorised::new(n, &t0, &cache).unwrap();
+    for it in 0..3 {
+        let mut r = plant.newton_residual_with_memory(&u, &mut memory);
+        println!(
+            "reuse it {it} |r| {:.3e}",
+            DVector::from_vec(r.clone()).amax()
+        );
+        f0.solve(&mut r).unwrap();
+        for (ui, d) in u.iter_mut().zip(&r) {
+            *ui -= d;
+        }
+    }
+    let r = plant.newton_residual_with_memory(&u, &mut memory);
+    let rv = DVector::from_vec(r.clone());
+    println!("at iterate |r| {:.3e}", rv.amax());
+    let (_, t1) = plant.newton_matrix_with_memory(&u, &mut memory);
+    let a = analytic_matrix(plant, &u, &mut memory);
+    let fd = fd_matrix(plant, &u, &mut memory);
+    let mut d_plant = r.clone();
+    Factorised::new(n, &t1, &cache)
+        .unwrap()
+        .solve(&mut d_plant)
+        .unwrap();
+    let sv = a.clone().svd(false, false).singular_values;
+    println!(
+        "analytic matrix: sigma max {:.3e} min {:.3e}",
+        sv.max(),
+        sv.min()
+    );
+    let d_plant = DVector::from_vec(d_plant);
+    let after =
+        |d: &DVector<f64>| -> Vec<f64> { u.iter().zip(d.iter()).map(|(a, b)| a - b).collect() };
+    // Membrane strains along the plant's step: the tension-only law switches at 0 (slack), at
+    // net.slack_band (taut), and saturates below -N_b / (c A11) (buckled).
+    let net = &plant.params.net;
+    let buckled = -net.buckling_load / (net.compression_fraction * net.membrane_stiffness());
+    let (ea, eb) = (
+        plant.theta_strains(&u),
+        plant.theta_strains(&after(&d_plant)),
+    );
+    let mut crossings = [0usize; 3];
+    let mut biggest = (0usize, 0.0f64);
+    for (g, (x, y)) in ea.iter().zip(&eb).enumerate() {
+        for c in 0..2 {
+            let (p, q) = (x[c], y[c]);
+            crossings[0] += usize::from((p > 0.0) != (q > 0.0));
+            crossings[1] += usize::from((p > net.slack_band) != (q > net.slack_band));
+            crossings[2] += usize::from((p < buckled) != (q < buckled));
+            if (p - q).abs() > biggest.1 {
+                biggest = (g, (p - q).abs());
+            }
+        }
+    }
+    println!(
+        "Gauss points crossing 0: {}, the slack band: {}, the buckling strain {buckled:.2e}: {}; largest strain change {:.3e} (point {}: {:?} -> {:?})",
+        crossings[0], crossings[1], crossings[2], biggest.1, biggest.0, ea[biggest.0], eb[biggest.0]
+    );
+    for (name, d) in [
+        ("plant", d_plant.clone()),
+        ("dense", a.lu().solve(&rv).unwrap()),
+        ("fd", fd.lu().solve(&rv).unwrap()),
+    ] {
+        let r1 =
+            DVector::from_vec(plant.newton_residual_with_memory(&after(&d), &mut memory.clone()));
+        println!(
+            "{name}: |delta| {:.3e} at {} -> |r| {:.3e} at {}",
+            d.amax(),
+            d.iamax(),
+            r1.amax(),
+            r1.iamax()
         );
     }
 }

@@ -229,6 +229,14 @@ struct Evaluation {
     outputs: StepOutputs,
 }
 
+/// The θ-point `(1 - θ) a + θ b` of a step's start and end values `a`, `b`.
+fn theta_point(theta: f64, a: &[f64], b: &[f64]) -> Vec<f64> {
+    a.iter()
+        .zip(b)
+        .map(|(a, b)| (1.0 - theta) * a + theta * b)
+        .collect()
+}
+
 /// Column map of one net slot into the unknowns: `col`, width 3 (free) or 6 (slave of the
 /// spacecraft's [v, w]), and the 3 x 6 map G.
 #[derive(Clone, Copy)]
@@ -709,6 +717,37 @@ impl Plant {
             .residual
     }
 
+    /// As [`Plant::newton_residual`] with the step's contact approach speeds in `memory`
+    /// (start from [`Plant::contact_memory`]; points met for the first time are filled in and
+    /// then stay frozen, as within the plant's own Newton iteration).
+    pub fn newton_residual_with_memory(&self, u: &[f64], memory: &mut [f64]) -> Vec<f64> {
+        self.evaluate(&self.state, self.params.solver.step, u, memory, None)
+            .residual
+    }
+
+    /// As [`Plant::newton_matrix_at`] with the step's contact approach speeds in `memory` (see
+    /// [`Plant::newton_residual_with_memory`]).
+    pub fn newton_matrix_with_memory(
+        &self,
+        u: &[f64],
+        memory: &mut [f64],
+    ) -> (usize, Vec<(usize, usize, f64)>) {
+        let mut triplets = Vec::new();
+        self.evaluate(
+            &self.state,
+            self.params.solver.step,
+            u,
+            memory,
+            Some(&mut triplets),
+        );
+        (self.unknowns(), triplets)
+    }
+
+    /// The committed contact approach speeds (m/s per sample point, then the front face's).
+    pub fn contact_memory(&self) -> Vec<f64> {
+        self.state.contact_v0.clone()
+    }
+
     /// Newton's starting point of the next step (see [`Plant::newton_residual`]).
     pub fn newton_start(&self) -> Vec<f64> {
         self.initial_guess().0
@@ -796,10 +835,12 @@ impl Plant {
                         },
                     );
                 eprintln!(
-                    "t {:.4} h {h:.2e} it {iter} |r| {inf:.3e} at {} of {n} tol {tol:.2e} dp {defect:.2e} dx {last_dx:.2e} eval {:?}",
+                    "t {:.4} h {h:.2e} it {iter} |r| {inf:.3e} at {} of {n} tol {tol:.2e} dp {defect:.2e} dx {last_dx:.2e} eval {:?} pts {} pen {:.2e}",
                     s0.t,
                     arg.0,
                     clock.elapsed(),
+                    ev.outputs.contact.points,
+                    ev.outputs.contact.max_penetration,
                 );
             }
             if inf <= tol && defect <= tol && (last_dx <= dx_tol || inf == 0.0) {
@@ -956,26 +997,11 @@ impl Plant {
         (Some(c), rows)
     }
 
-    /// Residual of the coupled step at unknowns `u` and, if asked, the matrix triplets.
-    ///
-    /// `memory`: the step's contact approach speeds (see [`ContactModel::apply`]), filled in
-    /// for points met for the first time in this step.
-    fn evaluate(
-        &self,
-        s0: &PlantState,
-        h: f64,
-        u: &[f64],
-        memory: &mut [f64],
-        mut jac: Option<&mut Vec<(usize, usize, f64)>>,
-    ) -> Evaluation {
+    /// The net's end-of-step coordinates and velocities (every slot) for unknowns `u`: free
+    /// slots by the θ-method, slave slots from the spacecraft's end pose `sc1` and the rods.
+    fn net_end(&self, s0: &PlantState, h: f64, u: &[f64], sc1: &BodyState) -> (Vec<f64>, Vec<f64>) {
         let th = self.theta;
         let t1 = s0.t + h;
-        let nf = self.attach.n_free;
-        let isc = 3 * nf;
-        let itg = isc + 6;
-        let v3 = |i: usize| Vector3::new(u[i], u[i + 1], u[i + 2]);
-        let sc1 = s0.sc.advanced(h, th, &v3(isc), &v3(isc + 3));
-        let tg1 = s0.target.advanced(h, th, &v3(itg), &v3(itg + 3));
         let rot1 = sc1.q.to_rotation_matrix().into_inner();
         let n_dof = s0.x.len();
         let mut x1 = vec![0.0; n_dof];
@@ -1002,16 +1028,65 @@ impl Plant {
                 }
             }
         }
-        let xt: Vec<f64> =
-            s0.x.iter()
-                .zip(&x1)
-                .map(|(a, b)| (1.0 - th) * a + th * b)
-                .collect();
-        let vt: Vec<f64> =
-            s0.v.iter()
-                .zip(&v1)
-                .map(|(a, b)| (1.0 - th) * a + th * b)
-                .collect();
+        (x1, v1)
+    }
+
+    /// Membrane strains `[eps_x, eps_y, gamma]` (-) at every Gauss point of every element at
+    /// the θ-point of the next step's unknowns `u` (element-major). For solver diagnostics.
+    #[doc(hidden)]
+    pub fn theta_strains(&self, u: &[f64]) -> Vec<[f64; 3]> {
+        self.theta_strains_at(&self.state, self.params.solver.step, u)
+    }
+
+    fn theta_strains_at(&self, s0: &PlantState, h: f64, u: &[f64]) -> Vec<[f64; 3]> {
+        let th = self.theta;
+        let isc = 3 * self.attach.n_free;
+        let v3 = |i: usize| Vector3::new(u[i], u[i + 1], u[i + 2]);
+        let sc1 = s0.sc.advanced(h, th, &v3(isc), &v3(isc + 3));
+        let (x1, _) = self.net_end(s0, h, u, &sc1);
+        let xt = theta_point(th, &s0.x, &x1);
+        let mut out = Vec::new();
+        for el in 0..self.mesh.elements.len() {
+            let table = &self.mesh.tables[self.mesh.elements[el].table];
+            let e = self.mesh.element_coords(&xt, el);
+            for g in 0..table.gauss.len() {
+                let (eps, _) = crate::ancf::element::gauss_point_strains(
+                    table,
+                    &self.mesh.element_references[el],
+                    &e,
+                    g,
+                );
+                out.push(eps);
+            }
+        }
+        out
+    }
+
+    /// Residual of the coupled step at unknowns `u` and, if asked, the matrix triplets.
+    ///
+    /// `memory`: the step's contact approach speeds (see [`ContactModel::apply`]), filled in
+    /// for points met for the first time in this step.
+    fn evaluate(
+        &self,
+        s0: &PlantState,
+        h: f64,
+        u: &[f64],
+        memory: &mut [f64],
+        mut jac: Option<&mut Vec<(usize, usize, f64)>>,
+    ) -> Evaluation {
+        let th = self.theta;
+        let t1 = s0.t + h;
+        let nf = self.attach.n_free;
+        let isc = 3 * nf;
+        let itg = isc + 6;
+        let v3 = |i: usize| Vector3::new(u[i], u[i + 1], u[i + 2]);
+        let sc1 = s0.sc.advanced(h, th, &v3(isc), &v3(isc + 3));
+        let tg1 = s0.target.advanced(h, th, &v3(itg), &v3(itg + 3));
+        let rot1 = sc1.q.to_rotation_matrix().into_inner();
+        let n_dof = s0.x.len();
+        let (x1, v1) = self.net_end(s0, h, u, &sc1);
+        let xt = theta_point(th, &s0.x, &x1);
+        let vt = theta_point(th, &s0.v, &v1);
         let dv: Vec<f64> = v1.iter().zip(&s0.v).map(|(a, b)| a - b).collect();
 
         // Net rows over every slot: M dv + h Q(x_θ, v_θ) - h F.

@@ -276,15 +276,26 @@ impl ContactModel {
                 let Some((maps, trip)) = jac.as_mut() else {
                     continue;
                 };
-                // dF/dp and dF/dv (normal law, turning normal, friction).
+                // dF/dv: the relative velocity enters the rate `-n·v_rel` and the slip
+                // `(I - n nᵀ) v_rel`.
                 let dn = rot * probe.normal_gradient * rot.transpose();
                 let fn_dir = n + fr.d_normal_force;
-                let kp = fn_dir * (-nf.d_penetration * n.transpose()) + nf.force * dn;
                 let cv =
                     fn_dir * (-nf.d_penetration_rate * n.transpose()) + fr.d_slip_velocity * proj;
+                // dF/dp: the penetration, the turning normal (the force's direction, the rate
+                // `-n·v_rel` and the slip's projection all turn with it), and the surface
+                // velocity `v_t + ω × ρ` under the point (`d v_rel/dp = -[ω]x`).
+                let rate_dn = dn.transpose() * v_rel;
+                let kp = fn_dir * (-nf.d_penetration * n.transpose())
+                    + nf.force * dn
+                    + fn_dir * (-nf.d_penetration_rate * rate_dn.transpose())
+                    - fr.d_slip_velocity * (n.dot(&v_rel) * dn + n * rate_dn.transpose())
+                    - cv * skew(&(rot * target.w));
                 let d = h * theta * theta * kp + theta * cv;
                 let dw = theta * cv * rot * skew(&rho_b);
                 let trq = skew(&rho_b) * rot.transpose();
+                // The lever arm turns with the point: d(ρ_b x Rᵀ F)/dp gains -[Rᵀ F]x Rᵀ.
+                let lever = skew(&(rot.transpose() * f)) * rot.transpose() * (h * theta * theta);
                 for a in 0..12 {
                     if s[a] == 0.0 {
                         continue;
@@ -300,11 +311,11 @@ impl ContactModel {
                     push_block(trip, &ma, &tmap_v, &(h * s[a] * d));
                     push_block(trip, &ma, &tmap_w, &(-h * s[a] * dw));
                     push_block(trip, &tmap_v, &ma, &(h * s[a] * d));
-                    push_block(trip, &tmap_w, &ma, &(h * s[a] * trq * d));
+                    push_block(trip, &tmap_w, &ma, &(h * s[a] * (trq * d - lever)));
                 }
                 push_block(trip, &tmap_v, &tmap_v, &(-h * d));
                 push_block(trip, &tmap_v, &tmap_w, &(h * dw));
-                push_block(trip, &tmap_w, &tmap_v, &(-h * trq * d));
+                push_block(trip, &tmap_w, &tmap_v, &(-h * (trq * d - lever)));
                 push_block(trip, &tmap_w, &tmap_w, &(h * trq * dw));
             }
         }
