@@ -1,6 +1,6 @@
 //! Diagnostic: the escape scenario with the PD loop of tests/plant_escape.rs; saves the plant
 //! state at T_SAVE to STATE_FILE, or (LOAD=1) resumes from it, in communication steps of DT
-//! (s, 0.05) up to T_END. Parameters: ES, NB, SHEAR, SB, CF, VS, MU, RE, RI, NT, MI, H.
+//! (s, 0.05) up to T_END. Parameters: ES, NB, SHEAR, SB, CF, VS, MU, RE, RI, NT, MI, H, TH (threads).
 //! At the end: FD=1 checks the Newton matrix's columns against finite differences,
 //! NEWTON_CMP=1 runs full Newton with the analytic and the finite-difference matrix,
 //! NEWTON_PATH=1 replays the solver's reuse-then-refactor path (see the functions' docs);
@@ -33,6 +33,9 @@ fn main() {
     };
     if let Some(v) = env("VS") {
         p.contact.stick_speed = v;
+    }
+    if let Some(v) = env("TH") {
+        p.solver.threads = v as usize;
     }
     if let Some(v) = env("RI") {
         p.solver.rho_inf = v;

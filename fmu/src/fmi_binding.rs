@@ -429,6 +429,18 @@ pub static INTEGER_PARAMETERS: &[IntegerParameter] = &[
             Ok(())
         },
     },
+    IntegerParameter {
+        name: "solver.threads",
+        min: 1,
+        max: 64,
+        tunable: false,
+        description: "threads for the net's element loop (results do not depend on it; 1 when a sweep already runs one FMU per core)",
+        get: |s| saturate(s.plant.solver.threads),
+        set: |s, v| {
+            s.plant.solver.threads = count(v)?;
+            Ok(())
+        },
+    },
 ];
 
 /// Energies and total momenta of one state, computed once per state on demand.

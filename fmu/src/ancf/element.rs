@@ -296,6 +296,7 @@ pub fn internal_force_with(
             }
         }
         // C B_l per slot.
+        let exact = bending == BendingTangent::Exact;
         let mut cbm = [[Vector3::zeros(); 3]; N_SHAPE];
         let mut cbb = [[Vector3::zeros(); 3]; N_SHAPE];
         for l in 0..N_SHAPE {
@@ -305,7 +306,8 @@ pub fn internal_force_with(
                     (bb[l][0] * cb[i][0] + bb[l][1] * cb[i][1] + bb[l][2] * cb[i][2]) * mat_coef;
             }
         }
-        // Bending geometric part: Hessian of c̃·n̂ with c̃ = Σ f_i M_i r_(i), S̃ likewise.
+        // Bending geometric part (exact tangent only): Hessian of c̃·n̂ with
+        // c̃ = Σ f_i M_i r_(i), S̃ likewise.
         let f = [mres[0], mres[1], 2.0 * mres[2]];
         let ct = k.rxx * f[0] + k.ryy * f[1] + k.rxy * f[2];
         let phi = ct.dot(&k.nhat);
@@ -316,15 +318,16 @@ pub fn internal_force_with(
         let mut an = [Vector3::zeros(); N_SHAPE]; // J_kᵀ n̂
         let mut au = [Vector3::zeros(); N_SHAPE]; // J_kᵀ ũ
         let mut st = [0.0; N_SHAPE];
-        for a in 0..N_SHAPE {
-            let j = skx * s.sy[a] - sky * s.sx[a];
-            gmat[a] = p * j;
-            an[a] = j.transpose() * k.nhat;
-            au[a] = j.transpose() * ut;
-            st[a] = f[0] * s.sxx[a] + f[1] * s.syy[a] + f[2] * s.sxy[a];
+        if exact {
+            for a in 0..N_SHAPE {
+                let j = skx * s.sy[a] - sky * s.sx[a];
+                gmat[a] = p * j;
+                an[a] = j.transpose() * k.nhat;
+                au[a] = j.transpose() * ut;
+                st[a] = f[0] * s.sxx[a] + f[1] * s.syy[a] + f[2] * s.sxy[a];
+            }
         }
         let il = 1.0 / k.nlen;
-        let exact = bending == BendingTangent::Exact;
         for a in 0..N_SHAPE {
             for b in a..N_SHAPE {
                 let mut blk = Matrix3::zeros();

@@ -329,6 +329,9 @@ pub struct SolverParams {
     pub max_newton_iter: usize,
     /// Step halvings tried before a communication step is discarded, 6.
     pub max_step_halvings: usize,
+    /// Threads for the net's element loop, 2 (at most [`crate::plant::ELEMENT_RUNS`] are
+    /// used; results do not depend on it). 1 for sweeps that already run one FMU per core.
+    pub threads: usize,
 }
 
 impl Default for SolverParams {
@@ -340,6 +343,7 @@ impl Default for SolverParams {
             newton_dx_tol: 1e-10,
             max_newton_iter: 100,
             max_step_halvings: 6,
+            threads: 2,
         }
     }
 }
@@ -539,6 +543,12 @@ impl PlantParams {
             return Err(ParamError::new(
                 "solver.max_step_halvings",
                 "more than 30 halvings is below f64 time resolution",
+            ));
+        }
+        if s.threads == 0 || s.threads > 64 {
+            return Err(ParamError::new(
+                "solver.threads",
+                format!("must be 1 to 64, got {}", s.threads),
             ));
         }
         if !self.vtk.dir.is_empty() {
