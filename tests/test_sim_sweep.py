@@ -19,7 +19,15 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))
 
 from netpocket_sim.interface import FmuInterface  # noqa: E402
 from netpocket_sim.scenarios import Scenario, load_scenario  # noqa: E402
-from netpocket_sim.sweep import SweepDefinition, grid, run_sweep, runs_from_list, write_csv  # noqa: E402
+from netpocket_sim.sweep import (  # noqa: E402
+    THREADS,
+    SweepDefinition,
+    _tasks,
+    grid,
+    run_sweep,
+    runs_from_list,
+    write_csv,
+)
 from standins import standin_plant  # noqa: E402,F401 - the fixture
 
 PD = Scenario(name="tilt", controller={"mode": 0})
@@ -124,6 +132,13 @@ def test_short_sweep_on_the_real_fmus_locally_and_on_dask(plant_fmu, controller_
         assert 0.5 * 0.05 <= v * tc <= 1.5 * 0.05, (v, tc)
     on_dask = run_sweep(defn, plant_fmu, controller_fmu, executor="dask", address="local", workers=2)
     assert _numbers(on_dask) == _numbers(local)
+    # Side by side each plant keeps to one element-loop thread; run alone it has the default
+    # two: the numbers do not depend on it (fixed element runs, summed in order).
+    side_by_side = _tasks(defn, plant_fmu, controller_fmu, parallel=True)
+    assert {t.plant_defaults[THREADS] for t in side_by_side} == {1}
+    assert all(not t.plant_defaults for t in _tasks(defn, plant_fmu, controller_fmu))
+    serial = run_sweep(defn, plant_fmu, controller_fmu, executor="serial")
+    assert _numbers(serial) == _numbers(local)
     path = write_csv(local, tmp_path / "sweep_quick.csv")
     with path.open() as fh:
         table = list(csv.DictReader(fh))

@@ -29,6 +29,8 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+from fmpy import read_model_description
+
 from .capture import run_capture
 from .scenarios import Scenario, expand_vectors
 from .wiring import CONTROLLER, PLANT
@@ -113,6 +115,9 @@ class _Task:
     spec: RunSpec
     stop_time: float | None
     step_size: float | None
+    #: Plant parameters set under the run's own (which win): the element-loop threads when
+    #: the runs themselves run side by side.
+    plant_defaults: Mapping[str, Any] = field(default_factory=dict)
 
 
 def _base_row(task: _Task) -> dict[str, Any]:
@@ -128,7 +133,8 @@ def run_task(task: _Task) -> dict[str, Any]:
     """Run one sweep task and return its table row; never raises for a failing run."""
     row = _base_row(task)
     try:
-        scenario = task.scenario.with_parameters(task.spec.plant, task.spec.controller)
+        plant = {**task.plant_defaults, **task.spec.plant}
+        scenario = task.scenario.with_parameters(plant, task.spec.controller)
         with warnings.catch_warnings(record=True):
             warnings.simplefilter("always")
             run = run_capture(
@@ -149,12 +155,29 @@ def run_task(task: _Task) -> dict[str, Any]:
     return row
 
 
-def _tasks(defn: SweepDefinition, plant_fmu: str | Path, controller_fmu: str | Path) -> list[_Task]:
+#: The plant's element-loop thread count (results do not depend on it).
+THREADS = "solver.threads"
+
+
+def _tasks(
+    defn: SweepDefinition, plant_fmu: str | Path, controller_fmu: str | Path, parallel: bool = False
+) -> list[_Task]:
+    """The runs as tasks; ``parallel``: the runs go side by side, so each plant instance keeps
+    to one thread (``solver.threads`` = 1, where the plant FMU has it and the run does not set
+    it), one core per run instead of two threads per run competing for the cores."""
     p, c = str(Path(plant_fmu).resolve()), str(Path(controller_fmu).resolve())
     for f in (p, c):
         if not Path(f).exists():
             raise FileNotFoundError(f"fmu: {f} does not exist")
-    return [_Task(p, c, defn.scenario, spec, defn.stop_time, defn.step_size) for spec in defn.runs]
+    defaults: dict[str, Any] = {}
+    if parallel:
+        names = {v.name for v in read_model_description(p).modelVariables}
+        if THREADS in names:
+            defaults[THREADS] = 1
+    return [
+        _Task(p, c, defn.scenario, spec, defn.stop_time, defn.step_size, defaults)
+        for spec in defn.runs
+    ]
 
 
 def _failed(task: _Task, reason: str) -> dict[str, Any]:
@@ -235,7 +258,7 @@ def run_sweep(
         raise ValueError(f"workers: must be a positive integer, got {workers!r}")
     if executor == "dask" and not address:
         raise ValueError('address: the dask executor needs a scheduler address or "local"')
-    tasks = _tasks(definition, plant_fmu, controller_fmu)
+    tasks = _tasks(definition, plant_fmu, controller_fmu, parallel=executor != "serial")
     if executor == "serial":
         return [run_task(t) for t in tasks]
     if executor == "local":
