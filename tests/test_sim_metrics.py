@@ -247,3 +247,23 @@ def test_face_contact_metrics_report_the_strike_on_the_spacecraft():
     assert out["face_force_max_N"] == pytest.approx(face.max(), rel=1e-12)
     assert out["first_face_contact_s"] == pytest.approx(18.53, abs=1e-9)  # 18.52 has sin(0) = 0
     assert "face_force_max_N" not in run_metrics(base)
+
+
+def test_a_discarded_run_s_partial_last_sample_leaves_the_windowed_rms_to_the_grid():
+    """The master ends a discarded run with one sample at fmi2LastSuccessfulTime, off the
+    communication grid: the metrics still come out, the windowed RMS over the uniform samples
+    (the same as without that last sample), the end time the partial one."""
+    from netpocket_sim.report import run_metrics
+
+    t = np.linspace(0.0, 20.0, 2001)
+    wobble = 1e-3 * np.sin(2.0 * np.pi * 0.5 * t)
+    q = np.column_stack([np.cos(wobble / 2), np.zeros_like(t), np.sin(wobble / 2), np.zeros_like(t)])
+    r = np.zeros((len(t), 3))
+    whole = _run_record(t, q, r, np.zeros(len(t)), (t >= 10.0).astype(np.int32))
+    grid = whole[:-1].copy()
+    partial = whole.copy()
+    partial["time"][-1] = t[-2] + 0.3 * (t[1] - t[0])  # discarded 0.3 of the way into the last step
+    out_grid, out_partial = run_metrics(grid), run_metrics(partial)
+    assert out_partial["t_end_s"] == pytest.approx(t[-2] + 0.003, abs=1e-12)
+    assert out_partial["att_rms_deg.y"] == pytest.approx(out_grid["att_rms_deg.y"], rel=1e-12)
+    assert out_partial["att_rms_deg.y"] > 0.0

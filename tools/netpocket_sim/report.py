@@ -113,6 +113,16 @@ def attitude_reference_for(controller: FmuInterface, parameters: Mapping[str, Sc
     return q / n
 
 
+def _uniform_length(t: np.ndarray) -> int:
+    """How many leading samples of ``t`` lie on its first spacing's grid: a run that ended in
+    fmi2Discard has one last sample at fmi2LastSuccessfulTime, off the communication grid."""
+    dt = np.diff(t)
+    if dt.size == 0:
+        return int(t.size)
+    off = np.flatnonzero(np.abs(dt - dt[0]) > 1e-6 * dt[0] + 1e-12)
+    return int(t.size) if off.size == 0 else int(off[0]) + 1
+
+
 def _vector(data: np.ndarray, base: str) -> np.ndarray | None:
     names = [n for n in data.dtype.names or () if n.startswith(base + "[")]
     if not names:
@@ -167,12 +177,14 @@ def run_metrics(
     if r is not None:
         errors["pos"] = m.position_error(r, None if r_ref is None else r_ref(t))
     units = {"att": "deg", "pos": "m"}
+    # The windowed RMS needs uniform samples: it leaves out a discarded run's last, partial one.
+    nu = _uniform_length(t)
     for key, e in errors.items():
         u = units[key]
         per_axis = {
             f"{key}_peak_{u}": m.peak(e),
             f"{key}_jitter_{u}": m.jitter_amplitude(t, e, t_tow, None),
-            f"{key}_rms_{u}": m.windowed_rms(t, e, rms_window, t_tow, None),
+            f"{key}_rms_{u}": m.windowed_rms(t[:nu], e[:nu], rms_window, t_tow, None),
         }
         if t_c is not None and t_c < t[-1]:
             w = min(windows.impact_window, float(t[-1] - t_c))
