@@ -86,8 +86,8 @@ fn main() {
         }
         if k % 5 == 0 {
             let c = &plant.outputs().contact;
-            println!("t {:5.2} tgt y {:+.4} v {:+.4} sc y {:+.4} pts {} F {:.1} pen {:.2e} wall {:.1?} it {} fac {} retries {}",
-                s.t, s.target.r.y, s.target.v.y, s.sc.r.y, c.points, c.force.norm(), c.max_penetration,
+            println!("t {:5.2} tgt y {:+.4} v {:+.4} sc y {:+.4} pts {} F {:.1} pen {:.2e} face {:.1} wall {:.1?} it {} fac {} retries {}",
+                s.t, s.target.r.y, s.target.v.y, s.sc.r.y, c.points, c.force.norm(), c.max_penetration, plant.outputs().face_force,
                 clock.elapsed(), plant.stats().newton_iterations, plant.stats().factorisations, plant.stats().retries);
         }
         if let Some(ts) = t_save {

@@ -1623,9 +1623,9 @@ impl NetElements<'_> {
     }
 
     /// The elements `els`: internal force (elastic and Kelvin-Voigt) and, with `maps`, the
-    /// matrix triplets, the bending tangent without its second curvature derivatives
-    /// ([`BendingTangent::GaussNewton`]; the same Newton iterations to the count over the
-    /// escape scenario's 8.0-8.5 s, 10 % less time).
+    /// matrix triplets with the exact tangent. ([`BendingTangent::GaussNewton`] saved about
+    /// 10 % over the escape scenario's 8.0-8.5 s with the same iteration count, but the main
+    /// job, `tools/capture`, then discarded a step at 7.05 s that the exact tangent passes.)
     fn run(
         &self,
         els: std::ops::Range<usize>,
@@ -1658,7 +1658,7 @@ impl NetElements<'_> {
                 self.beta,
                 &mut f,
                 maps.is_some().then_some((&mut *k, self.req)),
-                BendingTangent::GaussNewton,
+                BendingTangent::Exact,
             );
             if let Some(maps) = maps {
                 for a in 0..12 {
