@@ -35,7 +35,10 @@ fn thread_count_does_not_change_a_bit() {
     let (one, contact) = state_after(1);
     assert!(contact > 0, "the run never touched the target");
     for threads in [2, 3] {
-        assert!(state_after(threads).0 == one, "{threads} threads differ from 1");
+        assert!(
+            state_after(threads).0 == one,
+            "{threads} threads differ from 1"
+        );
     }
 }
 
