@@ -17,43 +17,34 @@ fn env(k: &str) -> Option<f64> {
     std::env::var(k).ok().and_then(|v| v.parse().ok())
 }
 
+/// Sets `field` to the environment variable `key` when it holds a number.
+fn set(field: &mut f64, key: &str) {
+    if let Some(v) = env(key) {
+        *field = v;
+    }
+}
+
 fn main() {
     let mut net = NetParams::with_element_size(env("ES").unwrap_or(2.0));
     net.buckling_load = env("NB").unwrap_or(5.0);
     net.shear_fraction = env("SHEAR").unwrap_or(1e-3);
-    if let Some(v) = env("SB") {
-        net.slack_band = v;
-    }
-    if let Some(v) = env("CF") {
-        net.compression_fraction = v;
-    }
+    set(&mut net.slack_band, "SB");
+    set(&mut net.compression_fraction, "CF");
     let mut p = PlantParams {
         net,
         ..PlantParams::default()
     };
-    if let Some(v) = env("VS") {
-        p.contact.stick_speed = v;
-    }
+    set(&mut p.contact.stick_speed, "VS");
+    set(&mut p.contact.restitution, "RE");
+    set(&mut p.contact.friction, "MU");
+    set(&mut p.solver.rho_inf, "RI");
+    set(&mut p.solver.newton_tol, "NT");
+    set(&mut p.solver.step, "H");
     if let Some(v) = env("TH") {
         p.solver.threads = v as usize;
     }
-    if let Some(v) = env("RI") {
-        p.solver.rho_inf = v;
-    }
-    if let Some(v) = env("RE") {
-        p.contact.restitution = v;
-    }
-    if let Some(v) = env("MU") {
-        p.contact.friction = v;
-    }
-    if let Some(v) = env("NT") {
-        p.solver.newton_tol = v;
-    }
     if let Some(v) = env("MI") {
         p.solver.max_newton_iter = v as usize;
-    }
-    if let Some(v) = env("H") {
-        p.solver.step = v;
     }
     let file = std::env::var("STATE_FILE").unwrap_or("/tmp/escape_state.bin".into());
     let mut plant = Plant::new(p).unwrap();
@@ -162,8 +153,13 @@ pub fn fd_check(plant: &Plant) {
 /// points met for the first time, as in the plant's own iteration).
 fn analytic_matrix(plant: &Plant, u: &[f64], memory: &mut [f64]) -> nalgebra::DMatrix<f64> {
     let (n, trip) = plant.newton_matrix_with_memory(u, memory);
+    dense(n, &trip)
+}
+
+/// The `n x n` matrix of `(row, col, value)` triplets (summed).
+fn dense(n: usize, trip: &[(usize, usize, f64)]) -> nalgebra::DMatrix<f64> {
     let mut a = nalgebra::DMatrix::zeros(n, n);
-    for (i, j, v) in trip {
+    for &(i, j, v) in trip {
         a[(i, j)] += v;
     }
     a
@@ -240,7 +236,7 @@ pub fn newton_path(plant: &Plant) {
     let rv = DVector::from_vec(r.clone());
     println!("at iterate |r| {:.3e}", rv.amax());
     let (_, t1) = plant.newton_matrix_with_memory(&u, &mut memory);
-    let a = analytic_matrix(plant, &u, &mut memory);
+    let a = dense(n, &t1);
     let fd = fd_matrix(plant, &u, &mut memory);
     let mut d_plant = r.clone();
     Factorised::new(n, &t1, &cache)

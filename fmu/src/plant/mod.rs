@@ -39,8 +39,7 @@ use std::sync::Arc;
 use nalgebra::{Matrix3, SMatrix, Vector3};
 
 use crate::ancf::element::{
-    internal_force_with, strain_energy, BendingTangent, ElementMatrix, ElementVector,
-    TangentRequest,
+    internal_force, strain_energy, ElementMatrix, ElementVector, TangentRequest,
 };
 use crate::ancf::material::{NetPlate, PlateMaterial};
 use crate::ancf::mesh::{Mesh, PocketGeometry};
@@ -1078,11 +1077,7 @@ impl Plant {
     /// the θ-point of the next step's unknowns `u` (element-major). For solver diagnostics.
     #[doc(hidden)]
     pub fn theta_strains(&self, u: &[f64]) -> Vec<[f64; 3]> {
-        self.theta_strains_at(&self.state, self.params.solver.step, u)
-    }
-
-    fn theta_strains_at(&self, s0: &PlantState, h: f64, u: &[f64]) -> Vec<[f64; 3]> {
-        let th = self.theta;
+        let (s0, h, th) = (&self.state, self.params.solver.step, self.theta);
         let isc = 3 * self.attach.n_free;
         let v3 = |i: usize| Vector3::new(u[i], u[i + 1], u[i + 2]);
         let sc1 = s0.sc.advanced(h, th, &v3(isc), &v3(isc + 3));
@@ -1159,7 +1154,7 @@ impl Plant {
             self.params.solver.threads,
             &xt,
             &vt,
-            maps.as_deref().filter(|_| jac.is_some()),
+            maps.as_deref(),
             jac.as_deref_mut(),
         );
         for part in parts {
@@ -1535,7 +1530,6 @@ fn inf_norm(v: &[f64]) -> f64 {
     })
 }
 
-/// Pushes `G_aᵀ B G_b` for the 3x3 block `B` between slots a and b.
 /// The element loop is cut into this many fixed runs of consecutive elements, evaluated on up
 /// to `solver.threads` threads and summed in run order: results do not depend on the thread
 /// count (a restored FMU state resumes bit-identically whatever it is).
@@ -1623,7 +1617,8 @@ impl NetElements<'_> {
     }
 
     /// The elements `els`: internal force (elastic and Kelvin-Voigt) and, with `maps`, the
-    /// matrix triplets with the exact tangent. ([`BendingTangent::GaussNewton`] saved about
+    /// matrix triplets with the exact tangent. (The Gauss-Newton bending tangent,
+    /// [`crate::ancf::element::BendingTangent::GaussNewton`], saved about
     /// 10 % over the escape scenario's 8.0-8.5 s with the same iteration count, but the main
     /// job, `tools/capture`, then discarded a step at 7.05 s that the exact tangent passes.)
     fn run(
@@ -1649,7 +1644,7 @@ impl NetElements<'_> {
             if maps.is_some() {
                 *k = [[0.0; 36]; 36];
             }
-            internal_force_with(
+            internal_force(
                 table,
                 &self.mesh.element_references[el],
                 self.material,
@@ -1658,7 +1653,6 @@ impl NetElements<'_> {
                 self.beta,
                 &mut f,
                 maps.is_some().then_some((&mut *k, self.req)),
-                BendingTangent::Exact,
             );
             if let Some(maps) = maps {
                 for a in 0..12 {
@@ -1689,6 +1683,7 @@ impl NetElements<'_> {
     }
 }
 
+/// Pushes `G_aᵀ B G_b` for the 3x3 block `B` between slots a and b.
 fn push_block(trip: &mut Vec<(usize, usize, f64)>, a: &SlotMap, b: &SlotMap, blk: &Matrix3<f64>) {
     if a.free && b.free {
         for i in 0..3 {
