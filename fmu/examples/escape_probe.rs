@@ -39,6 +39,7 @@ fn main() {
     set(&mut p.contact.friction, "MU");
     set(&mut p.solver.rho_inf, "RI");
     set(&mut p.solver.newton_tol, "NT");
+    set(&mut p.solver.newton_dx_tol, "DXT");
     set(&mut p.solver.step, "H");
     if let Some(v) = env("TH") {
         p.solver.threads = v as usize;
@@ -50,6 +51,23 @@ fn main() {
     let mut plant = Plant::new(p).unwrap();
     if std::env::var_os("LOAD").is_some() {
         plant.read_state(&std::fs::read(&file).unwrap()).unwrap();
+    }
+    if let Some(t) = env("T_STOP") {
+        // Straight to an internal time (a failing step's start), inputs from the PD loop.
+        let (f, tq) = pd(&plant);
+        plant.set_inputs(f, tq).unwrap();
+        if let Err(e) = plant.step_to(t) {
+            println!("{e}");
+        }
+        let s = plant.state();
+        let o = plant.outputs();
+        println!(
+            "at t {:.6}: sc w {:?} v {:?}; target r {:?} v {:?} w {:?}; inputs f {:?} tq {:?}; net force on sc {:?} torque {:?}; contact {:?}",
+            plant.time(), s.sc.w.as_slice(), s.sc.v.as_slice(), s.target.r.as_slice(), s.target.v.as_slice(), s.target.w.as_slice(),
+            s.force.as_slice(), s.torque.as_slice(), o.net_force_on_sc.as_slice(), o.net_torque_on_sc.as_slice(), o.contact
+        );
+        let r = plant.newton_residual(&plant.newton_start());
+        println!("border residual at start {:?}", &r[r.len() - 12..]);
     }
     let t_save = env("T_SAVE");
     let t_end = env("T_END").unwrap_or(20.0);

@@ -209,8 +209,57 @@ pub fn internal_force_with(
     e_dot: Option<&ElementCoords>,
     beta: f64,
     force: &mut ElementVector,
+    tangent: Option<(&mut ElementMatrix, TangentRequest)>,
+    bending: BendingTangent,
+) -> f64 {
+    forces_and_energy(
+        table, reference, material, e, e_dot, beta, force, tangent, bending, true,
+    )
+}
+
+/// As [`internal_force`] without the strain energy, for one concrete material (no dynamic
+/// dispatch, and the energy's transcendental functions are not evaluated): the Newton loop's
+/// element kernel.
+#[allow(clippy::too_many_arguments)]
+pub fn element_force<M: PlateMaterial>(
+    table: &ElementTable,
+    reference: &ElementReference,
+    material: &M,
+    e: &ElementCoords,
+    e_dot: Option<&ElementCoords>,
+    beta: f64,
+    force: &mut ElementVector,
+    tangent: Option<(&mut ElementMatrix, TangentRequest)>,
+) {
+    forces_and_energy(
+        table,
+        reference,
+        material,
+        e,
+        e_dot,
+        beta,
+        force,
+        tangent,
+        BendingTangent::Exact,
+        false,
+    );
+}
+
+/// The element kernel behind [`internal_force_with`] and [`element_force`]; the strain energy
+/// (J) is summed only `with_energy` (else 0 is returned).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn forces_and_energy<M: PlateMaterial + ?Sized>(
+    table: &ElementTable,
+    reference: &ElementReference,
+    material: &M,
+    e: &ElementCoords,
+    e_dot: Option<&ElementCoords>,
+    beta: f64,
+    force: &mut ElementVector,
     mut tangent: Option<(&mut ElementMatrix, TangentRequest)>,
     bending: BendingTangent,
+    with_energy: bool,
 ) -> f64 {
     let mut energy = 0.0;
     for g in 0..N_GAUSS {
@@ -228,7 +277,9 @@ pub fn internal_force_with(
         let kappa = [kr[0] - k0[0], kr[1] - k0[1], kr[2] - k0[2]];
         let (mut nres, cm) = material.membrane(&eps);
         let (mut mres, cb) = material.bending(&kappa);
-        energy += w * (material.membrane_energy(&eps) + material.bending_energy(&kappa));
+        if with_energy {
+            energy += w * (material.membrane_energy(&eps) + material.bending_energy(&kappa));
+        }
 
         // Membrane B rows per slot: d eps_i / d E_k = bm[k][i] (a 3-vector).
         let mut bm = [[Vector3::zeros(); 3]; N_SHAPE];

@@ -303,6 +303,25 @@ impl NetPlate {
         )
     }
 
+    /// [`NetPlate::thread`] without the energy: (N/A11, dN/deps / A11) at strain `e` (the
+    /// compressive branch's `ln cosh` is left out of the Newton loop).
+    fn thread_force(&self, e: f64) -> (f64, f64) {
+        let c = self.compression_fraction;
+        if e <= 0.0 {
+            if c == 0.0 {
+                return (0.0, 0.0);
+            }
+            if !self.buckling_load.is_finite() {
+                return (c * e, c);
+            }
+            let nb = self.buckling_load / self.a11;
+            let t = (c * e / nb).tanh();
+            return (nb * t, c * (1.0 - t * t));
+        }
+        let (n, k, _) = self.thread(e);
+        (n, k)
+    }
+
     /// `d^2 N / d eps^2` over A11 at strain `e` (1): `(1 - c)/delta` on the tension ramp,
     /// `-2 c^2 t (1 - t^2) / n_b` on the saturating compressive branch (`t = tanh(c e / n_b)`,
     /// `n_b = N_b / A11`), zero where the law is linear.
@@ -349,8 +368,8 @@ impl PlateMaterial for NetPlate {
         self.rho_a
     }
     fn membrane(&self, eps: &[f64; 3]) -> ([f64; 3], Voigt3) {
-        let (n1, k1, _) = self.thread(eps[0]);
-        let (n2, k2, _) = self.thread(eps[1]);
+        let (n1, k1) = self.thread_force(eps[0]);
+        let (n2, k2) = self.thread_force(eps[1]);
         let a66 = self.shear_fraction * self.a11;
         (
             [self.a11 * n1, self.a11 * n2, a66 * eps[2]],
@@ -427,6 +446,18 @@ mod tests {
                         assert!((fd - c[j][i]).abs() <= 1e-4 * (1.0 + c[j][i].abs()));
                     }
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn the_force_only_law_is_the_full_law_without_its_energy() {
+        for nb in [5.0, f64::INFINITY] {
+            let net = NetPlate::kevlar_default().with_buckling_load(nb).unwrap();
+            for k in -40..=40 {
+                let e = 1e-4 * f64::from(k) * (1.0 + 0.37 * f64::from(k).abs());
+                let (n, dn, _) = net.thread(e);
+                assert_eq!(net.thread_force(e), (n, dn), "strain {e}, N_b {nb}");
             }
         }
     }

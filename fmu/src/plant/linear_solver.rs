@@ -44,6 +44,13 @@
 //! never be mistaken for the cached one). A factorisation with a warm cache is one pass over the
 //! triplets plus the numeric work. Results do not depend on whether the cache was hit (same
 //! pattern, same ordering).
+//!
+//! The plant's matrix comes as an [`Assembly`]: the net elements' values over a pattern that
+//! never changes (shared by [`Arc`], so it is compared by pointer, not entry by entry) and the
+//! contact and rigid-body terms as triplets. When the contact set changes, only the triplets
+//! are mapped again. On the 2 m escape scenario's 8.0-8.5 s window this took the run from 9.0 s
+//! to 6.9 s against plain triplets (same iterations and factorisations): the element part is
+//! about 90 % of the 340k entries (306,576 values; 30-40k contact triplets).
 
 use std::sync::{Arc, Mutex};
 
@@ -65,14 +72,113 @@ pub const BORDER: usize = 12;
 /// symmetric part is factorised by Cholesky (a few hundred ulps: the assembly's roundoff).
 pub const SYMMETRY_TOL: f64 = 256.0 * f64::EPSILON;
 
+/// A matrix to factorise, in two parts whose entries are summed:
+///
+/// - `values` over a fixed `pattern` (`row << 32 | col` per value): the part whose indices are
+///   the same at every assembly (the plant's net elements), so that its pattern is checked once
+///   per [`Arc`] instead of entry by entry;
+/// - `triplets` (`(row, col, value)`): the rest, whose pattern may change from one assembly to
+///   the next (contact, the winch line, the rigid bodies).
+#[derive(Clone, Copy)]
+pub struct Assembly<'a> {
+    /// The fixed part's pattern.
+    pub pattern: &'a Arc<Vec<u64>>,
+    /// Its values, one per pattern entry.
+    pub values: &'a [f64],
+    /// The free part.
+    pub triplets: &'a [(usize, usize, f64)],
+}
+
+/// `row << 32 | col`.
+pub fn pattern_key(row: usize, col: usize) -> u64 {
+    ((row as u64) << 32) | col as u64
+}
+
+fn unkey(key: u64) -> (usize, usize) {
+    ((key >> 32) as usize, (key & 0xffff_ffff) as usize)
+}
+
+impl Assembly<'_> {
+    /// Every entry's `(row, col)`: the fixed part, then the triplets.
+    fn keys(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        self.pattern
+            .iter()
+            .map(|&k| unkey(k))
+            .chain(self.triplets.iter().map(|&(i, j, _)| (i, j)))
+    }
+
+    /// An error naming the first value that is not finite or triplet outside the `n x n`
+    /// matrix (the fixed pattern's indices are checked when a symbolic entry is built for it).
+    fn check(&self, n: usize) -> Result<(), String> {
+        if self.values.len() != self.pattern.len() {
+            return Err(format!(
+                "newton matrix: {} values for a pattern of {}",
+                self.values.len(),
+                self.pattern.len()
+            ));
+        }
+        if let Some(k) = self.values.iter().position(|v| !v.is_finite()) {
+            let (i, j) = unkey(self.pattern[k]);
+            return Err(format!(
+                "newton matrix: entry {k} at ({i}, {j}) is not finite"
+            ));
+        }
+        for (k, &(i, j, v)) in self.triplets.iter().enumerate() {
+            let k = k + self.values.len();
+            if i >= n || j >= n {
+                return Err(format!(
+                    "newton matrix: entry {k} at ({i}, {j}) is outside the {n} x {n} matrix"
+                ));
+            }
+            if !v.is_finite() {
+                return Err(format!(
+                    "newton matrix: entry {k} at ({i}, {j}) is not finite"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Where each entry of a pattern goes in the value buffer `[A11 (CSC) | A12 | A21 | A22]`
+/// (dense blocks column-major).
+struct ValueLayout<'a> {
+    n1: usize,
+    border: usize,
+    nnz11: usize,
+    col_ptr: &'a [usize],
+    row_idx: &'a [usize],
+}
+
+impl ValueLayout<'_> {
+    /// The position of `(i, j)`; `None` if it is in `A11` but not in its pattern.
+    fn position(&self, i: usize, j: usize) -> Option<usize> {
+        let (n1, b, nnz11) = (self.n1, self.border, self.nnz11);
+        Some(match (i < n1, j < n1) {
+            (true, true) => {
+                let col = &self.row_idx[self.col_ptr[j]..self.col_ptr[j + 1]];
+                self.col_ptr[j] + col.binary_search(&i).ok()?
+            }
+            (true, false) => nnz11 + i + n1 * (j - n1),
+            (false, true) => nnz11 + n1 * b + (i - n1) + b * j,
+            (false, false) => nnz11 + 2 * n1 * b + (i - n1) + b * (j - n1),
+        })
+    }
+}
+
 /// Symbolic structure of one pattern and one split (`border` trailing unknowns).
 struct SymbolicEntry {
     n: usize,
     border: usize,
-    /// The pattern: `row << 32 | col` per triplet, in the caller's order.
+    /// The fixed part's pattern ([`Assembly::pattern`]).
+    pattern: Arc<Vec<u64>>,
+    /// Position of each fixed value in the value buffer ([`ValueLayout`]).
+    pattern_scatter: Vec<usize>,
+    /// Which entries of `A11`'s pattern the fixed part covers, and how many.
+    pattern_cover: (Vec<bool>, usize),
+    /// The triplets' pattern: `row << 32 | col` per triplet, in the caller's order.
     index: Vec<u64>,
-    /// Position of each triplet's value in the value buffer `[A11 (CSC) | A12 | A21 | A22]`
-    /// (dense blocks column-major).
+    /// Position of each triplet's value in the value buffer.
     scatter: Vec<usize>,
     /// Nonzeros of `A11`'s compressed pattern.
     nnz11: usize,
@@ -87,13 +193,14 @@ struct SymbolicEntry {
 }
 
 impl SymbolicEntry {
-    /// The entry of `triplets`' pattern; the analyses of `previous` (transpose map, Cholesky,
-    /// LU) are kept if its `A11` pattern is the same (a changed contact set often changes only
-    /// the border's couplings).
+    /// The entry of `asm`'s pattern (checked by the caller: inside the matrix); the analyses
+    /// of `previous` (transpose map, Cholesky, LU) are kept if it has the same fixed pattern
+    /// and the same `A11` pattern (a changed contact set often changes only the border's
+    /// couplings): only the triplets are then mapped.
     fn new(
         n: usize,
         border: usize,
-        triplets: &[(usize, usize, f64)],
+        asm: &Assembly<'_>,
         previous: Option<SymbolicEntry>,
     ) -> Result<Self, String> {
         if n > u32::MAX as usize {
@@ -101,23 +208,15 @@ impl SymbolicEntry {
                 "newton matrix: n = {n} unknowns exceed the index range"
             ));
         }
-        let n1 = n - border;
-        let mut index = Vec::with_capacity(triplets.len());
-        // Rows of A11 per column (counting sort), then sorted and deduplicated.
-        let mut count = vec![0usize; n1 + 1];
-        for (k, &(i, j, _)) in triplets.iter().enumerate() {
-            if i >= n || j >= n {
-                return Err(format!(
-                    "newton matrix: triplet {k} at ({i}, {j}) is outside the {n} x {n} matrix"
-                ));
-            }
-            index.push(((i as u64) << 32) | j as u64);
-            if i < n1 && j < n1 {
-                count[j + 1] += 1;
-            }
-        }
-        if let Some(p) = previous.filter(|p| p.n == n && p.border == border) {
-            if let Some(scatter) = p.map_onto(triplets) {
+        let index: Vec<u64> = asm
+            .triplets
+            .iter()
+            .map(|&(i, j, _)| pattern_key(i, j))
+            .collect();
+        if let Some(p) = previous
+            .filter(|p| p.n == n && p.border == border && same_pattern(&p.pattern, asm.pattern))
+        {
+            if let Some(scatter) = p.map_onto(asm.triplets) {
                 return Ok(Self {
                     index,
                     scatter,
@@ -125,12 +224,29 @@ impl SymbolicEntry {
                 });
             }
         }
+        if let Some(k) = asm.pattern.iter().position(|&k| {
+            let (i, j) = unkey(k);
+            i >= n || j >= n
+        }) {
+            let (i, j) = unkey(asm.pattern[k]);
+            return Err(format!(
+                "newton matrix: entry {k} at ({i}, {j}) is outside the {n} x {n} matrix"
+            ));
+        }
+        let n1 = n - border;
+        // Rows of A11 per column (counting sort), then sorted and deduplicated.
+        let mut count = vec![0usize; n1 + 1];
+        for (i, j) in asm.keys() {
+            if i < n1 && j < n1 {
+                count[j + 1] += 1;
+            }
+        }
         for j in 0..n1 {
             count[j + 1] += count[j];
         }
         let mut rows = vec![0usize; count[n1]];
         let mut fill = count.clone();
-        for &(i, j, _) in triplets {
+        for (i, j) in asm.keys() {
             if i < n1 && j < n1 {
                 rows[fill[j]] = i;
                 fill[j] += 1;
@@ -150,19 +266,32 @@ impl SymbolicEntry {
             col_ptr[j + 1] = row_idx.len();
         }
         let nnz11 = row_idx.len();
-        let (off12, off21, off22) = (nnz11, nnz11 + n1 * border, nnz11 + 2 * n1 * border);
-        let scatter = triplets
+        let layout = ValueLayout {
+            n1,
+            border,
+            nnz11,
+            col_ptr: &col_ptr,
+            row_idx: &row_idx,
+        };
+        let place = |(i, j): (usize, usize)| {
+            layout
+                .position(i, j)
+                .expect("every entry is in the pattern built from it")
+        };
+        let pattern_scatter: Vec<usize> = asm.pattern.iter().map(|&k| place(unkey(k))).collect();
+        let scatter = asm
+            .triplets
             .iter()
-            .map(|&(i, j, _)| match (i < n1, j < n1) {
-                (true, true) => {
-                    let col = &row_idx[col_ptr[j]..col_ptr[j + 1]];
-                    col_ptr[j] + col.binary_search(&i).expect("row in its column's pattern")
-                }
-                (true, false) => off12 + i + n1 * (j - n1),
-                (false, true) => off21 + (i - n1) + border * j,
-                (false, false) => off22 + (i - n1) + border * (j - n1),
-            })
+            .map(|&(i, j, _)| place((i, j)))
             .collect();
+        let mut cover = vec![false; nnz11];
+        let mut covered = 0;
+        for &q in &pattern_scatter {
+            if q < nnz11 && !cover[q] {
+                cover[q] = true;
+                covered += 1;
+            }
+        }
         let transpose: Option<Vec<usize>> = (0..n1)
             .flat_map(|j| {
                 let (col_ptr, row_idx) = (&col_ptr, &row_idx);
@@ -176,6 +305,9 @@ impl SymbolicEntry {
         Ok(Self {
             n,
             border,
+            pattern: asm.pattern.clone(),
+            pattern_scatter,
+            pattern_cover: (cover, covered),
             index,
             scatter,
             nnz11,
@@ -186,30 +318,30 @@ impl SymbolicEntry {
         })
     }
 
-    /// The value positions of `triplets` if their `A11` pattern is exactly this entry's (every
-    /// entry of `A11` inside this pattern and every entry of this pattern present), else `None`.
+    fn layout(&self) -> ValueLayout<'_> {
+        ValueLayout {
+            n1: self.n - self.border,
+            border: self.border,
+            nnz11: self.nnz11,
+            col_ptr: self.a11.col_ptr(),
+            row_idx: self.a11.row_idx(),
+        }
+    }
+
+    /// The value positions of `triplets` if, with this entry's fixed part, their `A11` pattern
+    /// is exactly this entry's (every entry of `A11` inside this pattern and every entry of
+    /// this pattern present), else `None`.
     fn map_onto(&self, triplets: &[(usize, usize, f64)]) -> Option<Vec<usize>> {
-        let (n1, b) = (self.n - self.border, self.border);
-        let (col_ptr, row_idx) = (self.a11.col_ptr(), self.a11.row_idx());
-        let (off12, off21, off22) = (self.nnz11, self.nnz11 + n1 * b, self.nnz11 + 2 * n1 * b);
-        let mut covered = vec![false; self.nnz11];
-        let mut n_covered = 0;
+        let layout = self.layout();
+        let (mut covered, mut n_covered) = self.pattern_cover.clone();
         let mut scatter = Vec::with_capacity(triplets.len());
         for &(i, j, _) in triplets {
-            scatter.push(match (i < n1, j < n1) {
-                (true, true) => {
-                    let col = &row_idx[col_ptr[j]..col_ptr[j + 1]];
-                    let q = col_ptr[j] + col.binary_search(&i).ok()?;
-                    if !covered[q] {
-                        covered[q] = true;
-                        n_covered += 1;
-                    }
-                    q
-                }
-                (true, false) => off12 + i + n1 * (j - n1),
-                (false, true) => off21 + (i - n1) + b * j,
-                (false, false) => off22 + (i - n1) + b * (j - n1),
-            });
+            let q = layout.position(i, j)?;
+            if q < self.nnz11 && !covered[q] {
+                covered[q] = true;
+                n_covered += 1;
+            }
+            scatter.push(q);
         }
         (n_covered == self.nnz11).then_some(scatter)
     }
@@ -260,20 +392,32 @@ impl SymbolicEntry {
         self.nnz11 + 2 * n1 * self.border + self.border * self.border
     }
 
-    /// The value buffer of `triplets` if their pattern is this entry's, else `None`.
-    fn scatter_values(&self, n: usize, triplets: &[(usize, usize, f64)]) -> Option<Vec<f64>> {
-        if n != self.n || triplets.len() != self.index.len() {
+    /// The value buffer of `asm` if its pattern is this entry's, else `None`. Entries are summed
+    /// in a fixed order (the fixed part, then the triplets), whether or not the cache was hit.
+    fn scatter_values(&self, n: usize, asm: &Assembly<'_>) -> Option<Vec<f64>> {
+        if n != self.n
+            || asm.triplets.len() != self.index.len()
+            || !same_pattern(&self.pattern, asm.pattern)
+        {
             return None;
         }
         let mut vals = vec![0.0; self.value_len()];
-        for ((&(i, j, v), &key), &pos) in triplets.iter().zip(&self.index).zip(&self.scatter) {
-            if ((i as u64) << 32 | j as u64) != key {
+        for (&v, &pos) in asm.values.iter().zip(&self.pattern_scatter) {
+            vals[pos] += v;
+        }
+        for ((&(i, j, v), &key), &pos) in asm.triplets.iter().zip(&self.index).zip(&self.scatter) {
+            if pattern_key(i, j) != key {
                 return None;
             }
             vals[pos] += v;
         }
         Some(vals)
     }
+}
+
+/// Whether two fixed patterns are the same (the same allocation, or equal entries).
+fn same_pattern(a: &Arc<Vec<u64>>, b: &Arc<Vec<u64>>) -> bool {
+    Arc::ptr_eq(a, b) || **a == **b
 }
 
 /// The last patterns' symbolic structures (interior mutability: the plant's step is `&self`):
@@ -367,23 +511,32 @@ impl Factorised {
         triplets: &[(usize, usize, f64)],
         cache: &SymbolicCache,
     ) -> Result<Self, String> {
-        if let Some((k, _)) = triplets.iter().enumerate().find(|(_, t)| !t.2.is_finite()) {
-            return Err(format!(
-                "newton matrix: entry {k} at ({}, {}) is not finite",
-                triplets[k].0, triplets[k].1
-            ));
-        }
+        let none = Arc::new(Vec::new());
+        Self::assembled(
+            n,
+            &Assembly {
+                pattern: &none,
+                values: &[],
+                triplets,
+            },
+            cache,
+        )
+    }
+
+    /// Factorises the `n x n` matrix `asm` (its two parts summed), as [`Factorised::new`].
+    pub fn assembled(n: usize, asm: &Assembly<'_>, cache: &SymbolicCache) -> Result<Self, String> {
+        asm.check(n)?;
         let mut slots = cache
             .0
             .lock()
             .map_err(|_| "newton matrix: symbolic cache poisoned".to_string())?;
         let border = if n > 2 * BORDER { BORDER } else { 0 };
-        let first = Self::with_slot(&mut slots.bordered, n, border, triplets);
+        let first = Self::with_slot(&mut slots.bordered, n, border, asm);
         if border == 0 || first.is_ok() {
             return first;
         }
         // A11 singular (or the Schur complement not finite): the whole matrix at once.
-        Self::with_slot(&mut slots.whole, n, 0, triplets)
+        Self::with_slot(&mut slots.whole, n, 0, asm)
             .map_err(|e| format!("{e} (bordered: {})", first.err().unwrap_or_default()))
     }
 
@@ -391,18 +544,18 @@ impl Factorised {
         slot: &mut Option<SymbolicEntry>,
         n: usize,
         border: usize,
-        triplets: &[(usize, usize, f64)],
+        asm: &Assembly<'_>,
     ) -> Result<Self, String> {
         let cached = slot
             .as_ref()
             .filter(|e| e.border == border)
-            .and_then(|e| e.scatter_values(n, triplets));
+            .and_then(|e| e.scatter_values(n, asm));
         let vals = match cached {
             Some(v) => v,
             None => {
-                let e = SymbolicEntry::new(n, border, triplets, slot.take())?;
+                let e = SymbolicEntry::new(n, border, asm, slot.take())?;
                 let v = e
-                    .scatter_values(n, triplets)
+                    .scatter_values(n, asm)
                     .expect("the pattern it was built from");
                 *slot = Some(e);
                 v
@@ -680,6 +833,88 @@ mod tests {
             }
             lu_analysis = Some(lu);
         }
+    }
+
+    #[test]
+    fn a_fixed_pattern_with_free_triplets_solves_as_the_same_triplets_and_keeps_its_analysis() {
+        let n = 40;
+        let cache = SymbolicCache::default();
+        let all = bordered_matrix(n, 5);
+        // The first two thirds as values over a fixed pattern, the rest as free triplets.
+        let split = 2 * all.len() / 3;
+        let pattern = Arc::new(
+            all[..split]
+                .iter()
+                .map(|&(i, j, _)| pattern_key(i, j))
+                .collect::<Vec<u64>>(),
+        );
+        let values: Vec<f64> = all[..split].iter().map(|t| t.2).collect();
+        let b = sequence(3, n);
+        let mut free = all[split..].to_vec();
+        let mut lu_analysis = None;
+        for round in 0..3 {
+            if round == 1 {
+                // One more free triplet, a duplicate inside the A11 pattern: analysis kept.
+                free.push((1, 1, 0.25));
+            }
+            if round == 2 {
+                // A free coupling outside the fixed part's pattern: a new analysis.
+                free.push((0, 25, 0.2));
+            }
+            let asm = Assembly {
+                pattern: &pattern,
+                values: &values,
+                triplets: &free,
+            };
+            let f = Factorised::assembled(n, &asm, &cache).unwrap();
+            let mut x = b.clone();
+            f.solve(&mut x).unwrap();
+            let whole: Vec<(usize, usize, f64)> =
+                all[..split].iter().chain(&free).copied().collect();
+            let x_ref = dense_solution(n, &whole, &b);
+            let diff: Vec<f64> = x.iter().zip(&x_ref).map(|(a, r)| a - r).collect();
+            assert!(
+                inf_norm(&diff) < 1e-13 * inf_norm(&x_ref),
+                "round {round}: |x - x_dense| = {:e}",
+                inf_norm(&diff)
+            );
+            // The same matrix as plain triplets gives the very same numbers (same summation
+            // order: the fixed part first).
+            let mut y = b.clone();
+            Factorised::new(n, &whole, &SymbolicCache::default())
+                .unwrap()
+                .solve(&mut y)
+                .unwrap();
+            assert_eq!(x, y, "round {round}");
+            let slots = cache.0.lock().unwrap();
+            let lu = slots.bordered.as_ref().unwrap().lu.clone().unwrap();
+            if let Some(prev) = &lu_analysis {
+                assert_eq!(Arc::ptr_eq(&lu, prev), round == 1, "round {round}");
+            }
+            lu_analysis = Some(lu);
+        }
+        // A bad fixed value or pattern entry is named.
+        let mut bad = values.clone();
+        bad[7] = f64::INFINITY;
+        let asm = Assembly {
+            pattern: &pattern,
+            values: &bad,
+            triplets: &free,
+        };
+        let e = Factorised::assembled(n, &asm, &cache).unwrap_err();
+        let (i, j) = unkey(pattern[7]);
+        assert!(
+            e.contains(&format!("entry 7 at ({i}, {j}) is not finite")),
+            "{e}"
+        );
+        let outside = Arc::new(vec![pattern_key(0, n)]);
+        let asm = Assembly {
+            pattern: &outside,
+            values: &[1.0],
+            triplets: &[],
+        };
+        let e = Factorised::assembled(n, &asm, &SymbolicCache::default()).unwrap_err();
+        assert!(e.contains(&format!("(0, {n}) is outside")), "{e}");
     }
 
     #[test]

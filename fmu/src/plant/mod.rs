@@ -39,7 +39,7 @@ use std::sync::Arc;
 use nalgebra::{Matrix3, SMatrix, Vector3};
 
 use crate::ancf::element::{
-    internal_force, strain_energy, ElementMatrix, ElementVector, TangentRequest,
+    element_force, strain_energy, ElementMatrix, ElementVector, TangentRequest,
 };
 use crate::ancf::material::{NetPlate, PlateMaterial};
 use crate::ancf::mesh::{Mesh, PocketGeometry};
@@ -52,7 +52,7 @@ use crate::capture::winch::ClosingLine;
 
 use attachment::{Attachment, SlotKind, SlotRole};
 use body::{skew, BodyState, MassProperties};
-use linear_solver::{Factorised, SymbolicCache};
+use linear_solver::{pattern_key, Assembly, Factorised, SymbolicCache};
 use net_contact::{ContactModel, ContactSummary};
 use root_face::RootFace;
 
@@ -179,35 +179,74 @@ pub struct Plant {
     outputs: StepOutputs,
     stats: SolverStats,
     symbolic: SymbolicCache,
-    triplets: TripletBuffer,
+    /// The `(row, col)` of every value the element loop assembles, in its order (fixed by the
+    /// mesh and the slot roles).
+    element_pattern: Arc<Vec<u64>>,
+    matrix: MatrixBuffer,
     jacobian: Option<Jacobian>,
 }
 
-/// The Newton matrix's triplet buffer, kept from step to step so that its 8 MB (2 m mesh) are
-/// not grown again each step (interior mutability: the step is `&self`). Cloning gives an
-/// empty one.
+/// One assembly of the Newton matrix: the net elements' values over the plant's fixed
+/// element pattern ([`Plant::element_pattern`]) and the other terms as triplets (see
+/// [`linear_solver::Assembly`]).
 #[derive(Default)]
-struct TripletBuffer(std::sync::Mutex<Vec<(usize, usize, f64)>>);
+struct MatrixParts {
+    /// `G_aᵀ (M + h (h θ² K + θ C)) G_b` per element slot pair, in the element loop's order.
+    values: Vec<f64>,
+    /// Contact, front face, winch line and rigid-body terms.
+    triplets: Vec<(usize, usize, f64)>,
+}
 
-impl TripletBuffer {
-    fn take(&self) -> Vec<(usize, usize, f64)> {
-        std::mem::take(&mut *self.0.lock().unwrap_or_else(|e| e.into_inner()))
+impl MatrixParts {
+    fn clear(&mut self) {
+        self.values.clear();
+        self.triplets.clear();
     }
-    fn keep(&self, mut buffer: Vec<(usize, usize, f64)>) {
-        buffer.clear();
-        *self.0.lock().unwrap_or_else(|e| e.into_inner()) = buffer;
+
+    fn assembly<'a>(&'a self, pattern: &'a Arc<Vec<u64>>) -> Assembly<'a> {
+        Assembly {
+            pattern,
+            values: &self.values,
+            triplets: &self.triplets,
+        }
+    }
+
+    /// Both parts as one triplet list (the fixed part first).
+    fn into_triplets(self, pattern: &[u64]) -> Vec<(usize, usize, f64)> {
+        let mut out: Vec<(usize, usize, f64)> = pattern
+            .iter()
+            .zip(&self.values)
+            .map(|(&k, &v)| ((k >> 32) as usize, (k & 0xffff_ffff) as usize, v))
+            .collect();
+        out.extend(self.triplets);
+        out
     }
 }
 
-impl Clone for TripletBuffer {
+/// The Newton matrix's buffers, kept from step to step so that their 3 MB (2 m mesh) are not
+/// grown again each step (interior mutability: the step is `&self`). Cloning gives empty ones.
+#[derive(Default)]
+struct MatrixBuffer(std::sync::Mutex<MatrixParts>);
+
+impl MatrixBuffer {
+    fn take(&self) -> MatrixParts {
+        std::mem::take(&mut *self.0.lock().unwrap_or_else(|e| e.into_inner()))
+    }
+    fn keep(&self, mut parts: MatrixParts) {
+        parts.clear();
+        *self.0.lock().unwrap_or_else(|e| e.into_inner()) = parts;
+    }
+}
+
+impl Clone for MatrixBuffer {
     fn clone(&self) -> Self {
         Self::default()
     }
 }
 
-impl std::fmt::Debug for TripletBuffer {
+impl std::fmt::Debug for MatrixBuffer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "TripletBuffer")
+        write!(f, "MatrixBuffer")
     }
 }
 
@@ -388,9 +427,11 @@ impl Plant {
             outputs: StepOutputs::default(),
             stats: SolverStats::default(),
             symbolic: SymbolicCache::default(),
-            triplets: TripletBuffer::default(),
+            element_pattern: Arc::new(Vec::new()),
+            matrix: MatrixBuffer::default(),
             jacobian: None,
         };
+        plant.element_pattern = Arc::new(plant.element_pattern());
         plant.write_vtk()?;
         Ok(plant)
     }
@@ -687,6 +728,28 @@ impl Plant {
         }
     }
 
+    /// The `(row, col)` keys ([`pattern_key`]) of the values the element loop assembles, in its
+    /// order: for each element, its 12 x 12 slot pairs, each by [`block_entries`]. The columns
+    /// and widths of the slot maps depend only on the slot roles, so the pattern is fixed.
+    fn element_pattern(&self) -> Vec<u64> {
+        let maps: Vec<SlotMap> = (0..self.state.x.len() / 3)
+            .map(|slot| self.slot_map(slot, &self.state.sc, self.state.t))
+            .collect();
+        let mut keys = Vec::with_capacity(self.mesh.elements.len() * VALUES_PER_ELEMENT);
+        for me in &self.mesh.elements {
+            for a in 0..12 {
+                for b in 0..12 {
+                    let ma = &maps[3 * me.nodes[a / 3] + a % 3];
+                    let mb = &maps[3 * me.nodes[b / 3] + b % 3];
+                    block_entries(ma, mb, &Matrix3::zeros(), |i, j, _| {
+                        keys.push(pattern_key(i, j))
+                    });
+                }
+            }
+        }
+        keys
+    }
+
     /// Newton's starting point for a step from the current state: every velocity unknown at its
     /// start-of-step value; with the rows whose sum is the step's linear-momentum defect (free
     /// position slots and the two bodies' linear rows; slave position slots are summed into the
@@ -726,15 +789,7 @@ impl Plant {
     /// As [`Plant::newton_matrix`], at the unknowns `u` instead of Newton's starting point.
     pub fn newton_matrix_at(&self, u: &[f64]) -> (usize, Vec<(usize, usize, f64)>) {
         let mut memory = self.state.contact_v0.clone();
-        let mut triplets = Vec::new();
-        self.evaluate(
-            &self.state,
-            self.params.solver.step,
-            u,
-            &mut memory,
-            Some(&mut triplets),
-        );
-        (self.unknowns(), triplets)
+        self.newton_matrix_with_memory(u, &mut memory)
     }
 
     /// The coupled residual of the next internal step at unknowns `u` (the end-of-step
@@ -762,15 +817,15 @@ impl Plant {
         u: &[f64],
         memory: &mut [f64],
     ) -> (usize, Vec<(usize, usize, f64)>) {
-        let mut triplets = Vec::new();
+        let mut parts = MatrixParts::default();
         self.evaluate(
             &self.state,
             self.params.solver.step,
             u,
             memory,
-            Some(&mut triplets),
+            Some(&mut parts),
         );
-        (self.unknowns(), triplets)
+        (self.unknowns(), parts.into_triplets(&self.element_pattern))
     }
 
     /// The committed contact approach speeds (m/s per sample point, then the front face's).
@@ -806,18 +861,18 @@ impl Plant {
         &self,
         h: f64,
     ) -> Result<(PlantState, StepOutputs, u64, u64, f64, Option<Jacobian>), String> {
-        let mut triplets = self.triplets.take();
-        let result = self.newton_step(h, &mut triplets);
-        self.triplets.keep(triplets);
+        let mut parts = self.matrix.take();
+        let result = self.newton_step(h, &mut parts);
+        self.matrix.keep(parts);
         result
     }
 
-    /// [`Plant::try_step`] with the triplet buffer `triplets` (its contents are overwritten).
+    /// [`Plant::try_step`] with the matrix buffers `parts` (their contents are overwritten).
     #[allow(clippy::type_complexity)]
     fn newton_step(
         &self,
         h: f64,
-        triplets: &mut Vec<(usize, usize, f64)>,
+        parts: &mut MatrixParts,
     ) -> Result<(PlantState, StepOutputs, u64, u64, f64, Option<Jacobian>), String> {
         let s0 = &self.state;
         let n = self.unknowns();
@@ -930,14 +985,18 @@ impl Plant {
             let mut residual = ev.residual;
             if refactor {
                 let clock = std::time::Instant::now();
-                triplets.clear();
-                let ev = self.evaluate(s0, h, &u, &mut memory, Some(triplets));
+                parts.clear();
+                let ev = self.evaluate(s0, h, &u, &mut memory, Some(parts));
                 if !inf_norm(&ev.residual).is_finite() {
                     return Err(format!("newton: non-finite residual at iteration {iter}"));
                 }
                 residual = ev.residual;
                 let assembled = clock.elapsed();
-                let f = Arc::new(Factorised::new(n, triplets, &self.symbolic)?);
+                let f = Arc::new(Factorised::assembled(
+                    n,
+                    &parts.assembly(&self.element_pattern),
+                    &self.symbolic,
+                )?);
                 factor = Some(f.clone());
                 current = Some(Jacobian {
                     factor: f,
@@ -951,9 +1010,10 @@ impl Plant {
                 factorisations += 1;
                 if trace {
                     eprintln!(
-                        "  factor {:?} (assembly {assembled:?}) trip {}",
+                        "  factor {:?} (assembly {assembled:?}) values {} triplets {}",
                         clock.elapsed(),
-                        triplets.len()
+                        parts.values.len(),
+                        parts.triplets.len()
                     );
                 }
             }
@@ -1110,8 +1170,12 @@ impl Plant {
         h: f64,
         u: &[f64],
         memory: &mut [f64],
-        mut jac: Option<&mut Vec<(usize, usize, f64)>>,
+        jac: Option<&mut MatrixParts>,
     ) -> Evaluation {
+        let (element_values, mut jac) = match jac {
+            Some(p) => (Some(&mut p.values), Some(&mut p.triplets)),
+            None => (None, None),
+        };
         let th = self.theta;
         let t1 = s0.t + h;
         let nf = self.attach.n_free;
@@ -1155,7 +1219,7 @@ impl Plant {
             &xt,
             &vt,
             maps.as_deref(),
-            jac.as_deref_mut(),
+            element_values,
         );
         for part in parts {
             for (r, p) in r_net.iter_mut().zip(&part.impulse) {
@@ -1447,9 +1511,13 @@ impl Plant {
             if u.len() != n || memory.len() != points || h.is_nan() || h <= 0.0 {
                 return Err("FMU state: newton matrix origin of the wrong size".into());
             }
-            let mut trip = Vec::new();
-            self.evaluate(&origin_state, h, &u, &mut memory.clone(), Some(&mut trip));
-            let factor = Arc::new(Factorised::new(n, &trip, &self.symbolic)?);
+            let mut parts = MatrixParts::default();
+            self.evaluate(&origin_state, h, &u, &mut memory.clone(), Some(&mut parts));
+            let factor = Arc::new(Factorised::assembled(
+                n,
+                &parts.assembly(&self.element_pattern),
+                &self.symbolic,
+            )?);
             Some(Jacobian {
                 factor,
                 origin: JacobianOrigin {
@@ -1535,9 +1603,9 @@ fn inf_norm(v: &[f64]) -> f64 {
 /// count (a restored FMU state resumes bit-identically whatever it is).
 pub const ELEMENT_RUNS: usize = 4;
 
-/// Matrix triplets of one element, about: 144 slot pairs of 3 x 3, a quarter more for the
+/// Matrix values of one element, about: 144 slot pairs of 3 x 3, a quarter more for the
 /// slave slots' wider blocks (a capacity hint).
-const TRIPLETS_PER_ELEMENT: usize = 1620;
+const VALUES_PER_ELEMENT: usize = 1620;
 
 /// What one run of elements adds to the net rows.
 struct ElementPart {
@@ -1548,7 +1616,8 @@ struct ElementPart {
 }
 
 /// The net's element forces of one residual evaluation: `h Q(x_θ, v_θ)` per slot and, with the
-/// slot maps, the triplets of `G_aᵀ (M + h (h θ² K + θ C)) G_b` per element slot pair.
+/// slot maps, the values of `G_aᵀ (M + h (h θ² K + θ C)) G_b` per element slot pair (over
+/// [`Plant::element_pattern`]).
 struct NetElements<'a> {
     mesh: &'a Mesh,
     material: &'a NetPlate,
@@ -1563,15 +1632,15 @@ struct NetElements<'a> {
 
 impl NetElements<'_> {
     /// The [`ELEMENT_RUNS`] parts, in run order, on `threads` threads (the caller's is one):
-    /// worker `w` takes a contiguous share of the runs. The first worker's triplets go straight
-    /// into `triplets` (when given), the others' are appended in order.
+    /// worker `w` takes a contiguous share of the runs. The first worker's matrix values go
+    /// straight into `values` (when given), the others' are appended in order.
     fn forces(
         &self,
         threads: usize,
         xt: &[f64],
         vt: &[f64],
         maps: Option<&[SlotMap]>,
-        triplets: Option<&mut Vec<(usize, usize, f64)>>,
+        values: Option<&mut Vec<f64>>,
     ) -> Vec<ElementPart> {
         let n = self.mesh.elements.len();
         let runs: Vec<std::ops::Range<usize>> = (0..ELEMENT_RUNS)
@@ -1580,7 +1649,7 @@ impl NetElements<'_> {
         let workers = threads.clamp(1, ELEMENT_RUNS);
         let share = |w: usize| w * ELEMENT_RUNS / workers..(w + 1) * ELEMENT_RUNS / workers;
         let mut own = Vec::new();
-        let first = triplets.unwrap_or(&mut own);
+        let first = values.unwrap_or(&mut own);
         if workers == 1 {
             return runs
                 .into_iter()
@@ -1593,13 +1662,13 @@ impl NetElements<'_> {
                     let runs = &runs[share(w)];
                     scope.spawn(move || {
                         let elements = runs[runs.len() - 1].end - runs[0].start;
-                        let mut trip =
-                            Vec::with_capacity(maps.map_or(0, |_| elements * TRIPLETS_PER_ELEMENT));
+                        let mut vals =
+                            Vec::with_capacity(maps.map_or(0, |_| elements * VALUES_PER_ELEMENT));
                         let parts: Vec<ElementPart> = runs
                             .iter()
-                            .map(|r| self.run(r.clone(), xt, vt, maps, &mut trip))
+                            .map(|r| self.run(r.clone(), xt, vt, maps, &mut vals))
                             .collect();
-                        (parts, trip)
+                        (parts, vals)
                     })
                 })
                 .collect();
@@ -1608,16 +1677,16 @@ impl NetElements<'_> {
                 .map(|r| self.run(r.clone(), xt, vt, maps, first))
                 .collect();
             for handle in handles {
-                let (more, trip) = handle.join().expect("element worker panicked");
+                let (more, vals) = handle.join().expect("element worker panicked");
                 parts.extend(more);
-                first.extend_from_slice(&trip);
+                first.extend_from_slice(&vals);
             }
             parts
         })
     }
 
     /// The elements `els`: internal force (elastic and Kelvin-Voigt) and, with `maps`, the
-    /// matrix triplets with the exact tangent. (The Gauss-Newton bending tangent,
+    /// matrix values with the exact tangent. (The Gauss-Newton bending tangent,
     /// [`crate::ancf::element::BendingTangent::GaussNewton`], saved about
     /// 10 % over the escape scenario's 8.0-8.5 s with the same iteration count, but the main
     /// job, `tools/capture`, then discarded a step at 7.05 s that the exact tangent passes.)
@@ -1627,7 +1696,7 @@ impl NetElements<'_> {
         xt: &[f64],
         vt: &[f64],
         maps: Option<&[SlotMap]>,
-        triplets: &mut Vec<(usize, usize, f64)>,
+        values: &mut Vec<f64>,
     ) -> ElementPart {
         let (h, rho) = (self.h, self.rho);
         let mut part = ElementPart {
@@ -1644,7 +1713,7 @@ impl NetElements<'_> {
             if maps.is_some() {
                 *k = [[0.0; 36]; 36];
             }
-            internal_force(
+            element_force(
                 table,
                 &self.mesh.element_references[el],
                 self.material,
@@ -1667,7 +1736,7 @@ impl NetElements<'_> {
                         }
                         let ma = maps[3 * me.nodes[a / 3] + a % 3];
                         let mb = maps[3 * me.nodes[b / 3] + b % 3];
-                        push_block(triplets, &ma, &mb, &blk);
+                        block_entries(&ma, &mb, &blk, |_, _, v| values.push(v));
                     }
                 }
             }
@@ -1685,10 +1754,23 @@ impl NetElements<'_> {
 
 /// Pushes `G_aᵀ B G_b` for the 3x3 block `B` between slots a and b.
 fn push_block(trip: &mut Vec<(usize, usize, f64)>, a: &SlotMap, b: &SlotMap, blk: &Matrix3<f64>) {
+    block_entries(a, b, blk, |i, j, v| trip.push((i, j, v)));
+}
+
+/// The entries `(row, col, value)` of `G_aᵀ B G_b` for the 3x3 block `B` between slots a and
+/// b, in a fixed order that depends only on the slots' columns and widths (3 for a free slot,
+/// 6 for a slave one): [`Plant::element_pattern`] relies on it.
+#[inline]
+fn block_entries(
+    a: &SlotMap,
+    b: &SlotMap,
+    blk: &Matrix3<f64>,
+    mut put: impl FnMut(usize, usize, f64),
+) {
     if a.free && b.free {
         for i in 0..3 {
             for j in 0..3 {
-                trip.push((a.col + i, b.col + j, blk[(i, j)]));
+                put(a.col + i, b.col + j, blk[(i, j)]);
             }
         }
         return;
@@ -1697,7 +1779,7 @@ fn push_block(trip: &mut Vec<(usize, usize, f64)>, a: &SlotMap, b: &SlotMap, blk
     let (wa, wb) = (if a.free { 3 } else { 6 }, if b.free { 3 } else { 6 });
     for i in 0..wa {
         for j in 0..wb {
-            trip.push((a.col + i, b.col + j, full[(i, j)]));
+            put(a.col + i, b.col + j, full[(i, j)]);
         }
     }
 }
