@@ -1,10 +1,13 @@
 //! Diagnostic: the escape scenario with the PD loop of tests/plant_escape.rs; saves the plant
 //! state at T_SAVE to STATE_FILE, or (LOAD=1) resumes from it, in communication steps of DT
-//! (s, 0.05) up to T_END. Parameters: ES, NB, SHEAR, SB, CF, VS, MU, RE, RI, NT, MI, H, TH (threads).
-//! At the end: FD=1 checks the Newton matrix's columns against finite differences,
-//! NEWTON_CMP=1 runs full Newton with the analytic and the finite-difference matrix,
-//! NEWTON_PATH=1 replays the solver's reuse-then-refactor path (see the functions' docs);
-//! PRINT_W=1 prints the spacecraft's rate after every communication step.
+//! (s, 0.05) up to T_END. Parameters: ES, NB, SHEAR, SB, CF, VS, MU, RE, RI, NT, DXT
+//! (newton_dx_tol), MI, H, TH (threads). T_STOP: after loading, one `step_to(T_STOP)` (the start
+//! of a failing internal step) and the state there. At the end (CMP_H overrides the step they
+//! use): FD=1 checks the Newton matrix's columns against finite differences, NEWTON_CMP=1 runs
+//! full Newton with the analytic and the finite-difference matrix, NEWTON_PATH=1 replays the
+//! solver's reuse-then-refactor path, LINE=1 samples the residual between two full-Newton
+//! iterates (LINE_IT, 5) for kinks (see the functions' docs); PRINT_W=1 prints the spacecraft's
+//! rate after every communication step.
 use netpocket::capture::params::{NetParams, PlantParams};
 use netpocket::capture::state_bytes::StateWriter;
 use netpocket::plant::Plant;
@@ -114,8 +117,65 @@ fn main() {
     if std::env::var_os("NEWTON_PATH").is_some() {
         newton_path(&plant);
     }
+    if let Some(h) = env("CMP_H") {
+        // The step of the diagnostics below (the plant's own steps used H).
+        plant.params.solver.step = h;
+    }
     if std::env::var_os("NEWTON_CMP").is_some() {
         newton_compare(&plant);
+    }
+    if std::env::var_os("LINE").is_some() {
+        residual_line(&plant);
+    }
+}
+
+/// Full Newton for a few iterations, then the residual sampled along the segment between the
+/// last two iterates (LINE=1): spikes of its second difference locate kinks of the residual.
+pub fn residual_line(plant: &Plant) {
+    use nalgebra::DVector;
+    let mut memory = plant.contact_memory();
+    let mut u = plant.newton_start();
+    let its = env("LINE_IT").unwrap_or(5.0) as usize;
+    let mut prev = u.clone();
+    for _ in 0..its {
+        let r = DVector::from_vec(plant.newton_residual_with_memory(&u, &mut memory));
+        let a = analytic_matrix(plant, &u, &mut memory);
+        let d = a.lu().solve(&r).expect("singular");
+        prev = u.clone();
+        for (ui, di) in u.iter_mut().zip(d.iter()) {
+            *ui -= di;
+        }
+    }
+    let n = 400;
+    let rows: Vec<Vec<f64>> = (0..=n)
+        .map(|k| {
+            let s = k as f64 / n as f64;
+            let up: Vec<f64> = prev.iter().zip(&u).map(|(a, b)| a + s * (b - a)).collect();
+            plant.newton_residual_with_memory(&up, &mut memory.clone())
+        })
+        .collect();
+    let m = rows[0].len();
+    // Per row, the largest second difference along the segment; report the worst rows.
+    let mut worst: Vec<(f64, usize, usize)> = (0..m)
+        .map(|i| {
+            let mut best = (0.0f64, 0usize);
+            for k in 1..n {
+                let d2 = (rows[k + 1][i] - 2.0 * rows[k][i] + rows[k - 1][i]).abs();
+                if d2 > best.0 {
+                    best = (d2, k);
+                }
+            }
+            (best.0, i, best.1)
+        })
+        .collect();
+    worst.sort_by(|a, b| b.0.partial_cmp(&a.0).unwrap());
+    for &(d2, i, k) in worst.iter().take(12) {
+        println!(
+            "row {i}: max |second difference| {d2:.3e} at s = {:.4}; row from {:.4e} to {:.4e}",
+            k as f64 / n as f64,
+            rows[0][i],
+            rows[n][i]
+        );
     }
 }
 
