@@ -117,7 +117,12 @@ impl Assembly<'_> {
                 self.pattern.len()
             ));
         }
-        if let Some(k) = self.values.iter().position(|v| !v.is_finite()) {
+        if !all_finite(self.values) {
+            let k = self
+                .values
+                .iter()
+                .position(|v| !v.is_finite())
+                .expect("a non-finite value");
             let (i, j) = unkey(self.pattern[k]);
             return Err(format!(
                 "newton matrix: entry {k} at ({i}, {j}) is not finite"
@@ -138,6 +143,20 @@ impl Assembly<'_> {
         }
         Ok(())
     }
+}
+
+/// Whether every entry of `v` is finite: `x * 0` is NaN exactly for a non-finite `x`, and a
+/// NaN stays in its lane's sum (eight independent lanes, so the loop vectorises).
+fn all_finite(v: &[f64]) -> bool {
+    let mut lanes = [0.0f64; 8];
+    let chunks = v.chunks_exact(8);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for (l, x) in lanes.iter_mut().zip(c) {
+            *l += x * 0.0;
+        }
+    }
+    lanes.iter().chain(rest).all(|x| x.is_finite())
 }
 
 /// Where each entry of a pattern goes in the value buffer `[A11 (CSC) | A12 | A21 | A22]`
@@ -363,11 +382,9 @@ impl SymbolicEntry {
             return Ok(None);
         };
         let scale = a11.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let asym = a11
-            .iter()
-            .zip(tr)
-            .fold(0.0f64, |m, (v, &q)| m.max((v - a11[q]).abs()));
-        if asym > SYMMETRY_TOL * scale {
+        // Stops at the first asymmetric pair (friction's, in contact).
+        let tol = SYMMETRY_TOL * scale;
+        if a11.iter().zip(tr).any(|(v, &q)| (v - a11[q]).abs() > tol) {
             return Ok(None);
         }
         let sym: Vec<f64> = a11
@@ -975,6 +992,21 @@ mod tests {
         assert!((x[n - 1] - b[0]).abs() < 1e-15);
         assert!((x[0] - (b[n - 1] - b[0])).abs() < 1e-15);
         assert!((1..n - 1).all(|i| (x[i] - b[i] / 2.0).abs() < 1e-15));
+    }
+
+    #[test]
+    fn all_finite_finds_a_non_finite_value_in_any_lane_and_the_remainder() {
+        for len in 0..20 {
+            let v: Vec<f64> = (0..len).map(|k| 1e300 * (k as f64 - 7.5)).collect();
+            assert!(all_finite(&v), "len {len}");
+            for k in 0..len {
+                for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                    let mut w = v.clone();
+                    w[k] = bad;
+                    assert!(!all_finite(&w), "len {len}, {bad} at {k}");
+                }
+            }
+        }
     }
 
     #[test]
