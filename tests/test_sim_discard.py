@@ -65,3 +65,25 @@ def test_wall_limit_stops_at_the_last_point_reached(stand_ins):
     assert res.data["sc.w[2]"][0] == full.data["sc.w[2]"][0] == 1e-3
     with pytest.raises(ValueError, match="wall_limit: must be a positive number"):
         simulate(plant, ctl, MasterOptions(wall_limit=0.0, **opts))
+
+
+def test_a_real_plant_discard_carries_the_plant_s_reason(plant_fmu, controller_fmu):
+    """The shipped plant logs why it discards only under its ``logStatusDiscard`` category; the
+    master switches that category on (fmi2SetDebugLogging) although debug logging is off, so
+    the run's message says why. Newton is made to fail at the first step."""
+    res = simulate(
+        plant_fmu,
+        controller_fmu,
+        MasterOptions(
+            stop_time=0.05,
+            step_size=0.01,
+            plant_parameters={
+                "solver.newton_tol": 1e-300,
+                "solver.max_newton_iter": 1,
+                "solver.max_step_halvings": 0,
+            },
+        ),
+    )
+    assert res.status == "discarded" and res.last_time == 0.0
+    assert "NetPocket discarded the step from t = 0 s" in res.message
+    assert "newton: no convergence in 1 iterations" in res.message, res.message

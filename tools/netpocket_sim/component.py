@@ -21,6 +21,11 @@ from .interface import FmuInterface, Scalar, convert, group_by_type
 
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
 
+#: Log categories a :class:`Component` switches on even without debug logging (when the FMU
+#: declares them): the FMI 2.0 standard categories of warnings and discards, whose messages say
+#: why (errors and fatal errors are always logged).
+REASON_CATEGORIES = ("logStatusWarning", "logStatusDiscard")
+
 
 class SimulationError(RuntimeError):
     """An FMU returned fmi2Error or fmi2Fatal, or could not be loaded or instantiated; the
@@ -87,6 +92,8 @@ class Component:
             )
             self.fmu.instantiate(callbacks=self.log.callbacks, loggingOn=self._logging_on)
             self._instantiated = True
+            if not self._logging_on:
+                self._log_reasons()
         except BaseException as exc:
             self.close()
             if isinstance(exc, Exception):
@@ -96,6 +103,19 @@ class Component:
                 ) from exc
             raise
         return self
+
+    def _log_reasons(self) -> None:
+        """Switch on the declared categories of :data:`REASON_CATEGORIES` (fmi2SetDebugLogging)
+        when debug logging is off, so that a discard or a warning carries the FMU's own reason
+        into the run's message; an FMU that refuses keeps running without them (noted in its
+        log book)."""
+        wanted = [c for c in REASON_CATEGORIES if c in self.interface.log_categories]
+        if not wanted:
+            return
+        try:
+            self.fmu.setDebugLogging(True, wanted)
+        except Exception as exc:  # noqa: BLE001 - optional for the run
+            self.log.messages.append(f"[master] fmi2SetDebugLogging({wanted}) failed: {exc}")
 
     def __exit__(self, *exc: object) -> None:
         self.close()

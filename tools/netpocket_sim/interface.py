@@ -52,6 +52,7 @@ class FmuInterface:
         variables: name -> :class:`Variable`, in declaration order.
         default_step_size: DefaultExperiment stepSize in s, or None.
         default_stop_time: DefaultExperiment stopTime in s, or None.
+        log_categories: the names the description declares under ``LogCategories``.
     """
 
     path: Path
@@ -61,6 +62,7 @@ class FmuInterface:
     variables: Mapping[str, Variable]
     default_step_size: float | None
     default_stop_time: float | None
+    log_categories: tuple[str, ...] = ()
 
     @classmethod
     def read(cls, path: str | Path) -> "FmuInterface":
@@ -101,6 +103,7 @@ class FmuInterface:
             variables=variables,
             default_step_size=None if de is None or de.stepSize is None else float(de.stepSize),
             default_stop_time=None if de is None or de.stopTime is None else float(de.stopTime),
+            log_categories=tuple(c.name for c in md.logCategories),
         )
 
     def names(self, causality: str) -> list[str]:
