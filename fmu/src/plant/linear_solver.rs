@@ -94,7 +94,8 @@ pub fn pattern_key(row: usize, col: usize) -> u64 {
     ((row as u64) << 32) | col as u64
 }
 
-fn unkey(key: u64) -> (usize, usize) {
+/// The `(row, col)` of a [`pattern_key`].
+pub fn unkey(key: u64) -> (usize, usize) {
     ((key >> 32) as usize, (key & 0xffff_ffff) as usize)
 }
 

@@ -52,7 +52,7 @@ use crate::capture::winch::ClosingLine;
 
 use attachment::{Attachment, SlotKind, SlotRole};
 use body::{skew, BodyState, MassProperties};
-use linear_solver::{pattern_key, Assembly, Factorised, SymbolicCache};
+use linear_solver::{pattern_key, unkey, Assembly, Factorised, SymbolicCache};
 use net_contact::{ContactModel, ContactSummary};
 use root_face::RootFace;
 
@@ -187,7 +187,7 @@ pub struct Plant {
 }
 
 /// One assembly of the Newton matrix: the net elements' values over the plant's fixed
-/// element pattern ([`Plant::element_pattern`]) and the other terms as triplets (see
+/// element pattern ([`Plant::element_keys`]) and the other terms as triplets (see
 /// [`linear_solver::Assembly`]).
 #[derive(Default)]
 struct MatrixParts {
@@ -216,7 +216,10 @@ impl MatrixParts {
         let mut out: Vec<(usize, usize, f64)> = pattern
             .iter()
             .zip(&self.values)
-            .map(|(&k, &v)| ((k >> 32) as usize, (k & 0xffff_ffff) as usize, v))
+            .map(|(&k, &v)| {
+                let (i, j) = unkey(k);
+                (i, j, v)
+            })
             .collect();
         out.extend(self.triplets);
         out
@@ -431,7 +434,7 @@ impl Plant {
             matrix: MatrixBuffer::default(),
             jacobian: None,
         };
-        plant.element_pattern = Arc::new(plant.element_pattern());
+        plant.element_pattern = Arc::new(plant.element_keys());
         plant.write_vtk()?;
         Ok(plant)
     }
@@ -731,7 +734,7 @@ impl Plant {
     /// The `(row, col)` keys ([`pattern_key`]) of the values the element loop assembles, in its
     /// order: for each element, its 12 x 12 slot pairs, each by [`block_entries`]. The columns
     /// and widths of the slot maps depend only on the slot roles, so the pattern is fixed.
-    fn element_pattern(&self) -> Vec<u64> {
+    fn element_keys(&self) -> Vec<u64> {
         let maps: Vec<SlotMap> = (0..self.state.x.len() / 3)
             .map(|slot| self.slot_map(slot, &self.state.sc, self.state.t))
             .collect();
@@ -1617,7 +1620,7 @@ struct ElementPart {
 
 /// The net's element forces of one residual evaluation: `h Q(x_θ, v_θ)` per slot and, with the
 /// slot maps, the values of `G_aᵀ (M + h (h θ² K + θ C)) G_b` per element slot pair (over
-/// [`Plant::element_pattern`]).
+/// [`Plant::element_keys`]).
 struct NetElements<'a> {
     mesh: &'a Mesh,
     material: &'a NetPlate,
@@ -1759,7 +1762,7 @@ fn push_block(trip: &mut Vec<(usize, usize, f64)>, a: &SlotMap, b: &SlotMap, blk
 
 /// The entries `(row, col, value)` of `G_aᵀ B G_b` for the 3x3 block `B` between slots a and
 /// b, in a fixed order that depends only on the slots' columns and widths (3 for a free slot,
-/// 6 for a slave one): [`Plant::element_pattern`] relies on it.
+/// 6 for a slave one): [`Plant::element_keys`] relies on it.
 #[inline]
 fn block_entries(
     a: &SlotMap,
