@@ -29,9 +29,8 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from fmpy import read_model_description
-
 from .capture import run_capture
+from .interface import FmuInterface
 from .scenarios import Scenario, expand_vectors
 from .wiring import CONTROLLER, PLANT
 
@@ -171,8 +170,7 @@ def _tasks(
             raise FileNotFoundError(f"fmu: {f} does not exist")
     defaults: dict[str, Any] = {}
     if parallel:
-        names = {v.name for v in read_model_description(p).modelVariables}
-        if THREADS in names:
+        if THREADS in FmuInterface.read(p).variables:
             defaults[THREADS] = 1
     return [
         _Task(p, c, defn.scenario, spec, defn.stop_time, defn.step_size, defaults)

@@ -743,6 +743,13 @@ mod tests {
 
     /// The solution by faer's dense LU with full pivoting of the assembled matrix (independent
     /// of the sparse code paths).
+    /// `|x - x_dense| / |x_dense|` (inf-norms), `x_dense` a dense LU's solution of `t x = b`.
+    fn error_against_dense(n: usize, t: &[(usize, usize, f64)], b: &[f64], x: &[f64]) -> f64 {
+        let x_ref = dense_solution(n, t, b);
+        let diff: Vec<f64> = x.iter().zip(&x_ref).map(|(a, r)| a - r).collect();
+        inf_norm(&diff) / inf_norm(&x_ref)
+    }
+
     fn dense_solution(n: usize, t: &[(usize, usize, f64)], b: &[f64]) -> Vec<f64> {
         let mut a = Mat::<f64>::zeros(n, n);
         for &(i, j, v) in t {
@@ -835,12 +842,10 @@ mod tests {
             assert!(matches!(f.net, NetBlock::Lu(..)), "nonsymmetric A11: LU");
             let mut x = b.clone();
             f.solve(&mut x).unwrap();
-            let x_ref = dense_solution(n, &t, &b);
-            let diff: Vec<f64> = x.iter().zip(&x_ref).map(|(a, r)| a - r).collect();
+            let err = error_against_dense(n, &t, &b, &x);
             assert!(
-                inf_norm(&diff) < 1e-13 * inf_norm(&x_ref),
-                "round {round}: |x - x_dense| = {:e}",
-                inf_norm(&diff)
+                err < 1e-13,
+                "round {round}: |x - x_dense| / |x_dense| = {err:e}"
             );
             assert!(relative_residual(n, &t, &x, &b) < 1e-15);
             let slots = cache.0.lock().unwrap();
@@ -889,12 +894,10 @@ mod tests {
             f.solve(&mut x).unwrap();
             let whole: Vec<(usize, usize, f64)> =
                 all[..split].iter().chain(&free).copied().collect();
-            let x_ref = dense_solution(n, &whole, &b);
-            let diff: Vec<f64> = x.iter().zip(&x_ref).map(|(a, r)| a - r).collect();
+            let err = error_against_dense(n, &whole, &b, &x);
             assert!(
-                inf_norm(&diff) < 1e-13 * inf_norm(&x_ref),
-                "round {round}: |x - x_dense| = {:e}",
-                inf_norm(&diff)
+                err < 1e-13,
+                "round {round}: |x - x_dense| / |x_dense| = {err:e}"
             );
             // The same matrix as plain triplets gives the very same numbers (same summation
             // order: the fixed part first).
@@ -957,9 +960,7 @@ mod tests {
         let b = sequence(13, n);
         let mut x = b.clone();
         f.solve(&mut x).unwrap();
-        let x_ref = dense_solution(n, &t, &b);
-        let diff: Vec<f64> = x.iter().zip(&x_ref).map(|(a, r)| a - r).collect();
-        assert!(inf_norm(&diff) < 1e-13 * inf_norm(&x_ref));
+        assert!(error_against_dense(n, &t, &b, &x) < 1e-13);
         assert!(relative_residual(n, &t, &x, &b) < 1e-15);
         // Symmetric but indefinite A11 (one diagonal entry negated): LLᵀ refuses, LU serves,
         // and the answer is still the dense one.
@@ -969,9 +970,7 @@ mod tests {
         assert!(matches!(f.net, NetBlock::Lu(..)), "{f:?}");
         let mut x = b.clone();
         f.solve(&mut x).unwrap();
-        let x_ref = dense_solution(n, &t_ind, &b);
-        let diff: Vec<f64> = x.iter().zip(&x_ref).map(|(a, r)| a - r).collect();
-        assert!(inf_norm(&diff) < 1e-12 * inf_norm(&x_ref));
+        assert!(error_against_dense(n, &t_ind, &b, &x) < 1e-12);
     }
 
     #[test]

@@ -42,7 +42,7 @@ use crate::ancf::element::{
     element_force, strain_energy, ElementMatrix, ElementVector, TangentRequest,
 };
 use crate::ancf::material::{NetPlate, PlateMaterial};
-use crate::ancf::mesh::{Mesh, PocketGeometry};
+use crate::ancf::mesh::{Mesh, MeshElement, PocketGeometry};
 use crate::capture::params::{ParamError, PlantParams, TargetShape};
 use crate::capture::sequence::Phase;
 use crate::capture::state_bytes::{StateReader, StateWriter};
@@ -740,14 +740,10 @@ impl Plant {
             .collect();
         let mut keys = Vec::with_capacity(self.mesh.elements.len() * VALUES_PER_ELEMENT);
         for me in &self.mesh.elements {
-            for a in 0..12 {
-                for b in 0..12 {
-                    let ma = &maps[3 * me.nodes[a / 3] + a % 3];
-                    let mb = &maps[3 * me.nodes[b / 3] + b % 3];
-                    block_entries(ma, mb, &Matrix3::zeros(), |i, j, _| {
-                        keys.push(pattern_key(i, j))
-                    });
-                }
+            for (_, _, ma, mb) in slot_pairs(&maps, me) {
+                block_entries(ma, mb, &Matrix3::zeros(), |i, j, _| {
+                    keys.push(pattern_key(i, j))
+                });
             }
         }
         keys
@@ -1727,20 +1723,16 @@ impl NetElements<'_> {
                 maps.is_some().then_some((&mut *k, self.req)),
             );
             if let Some(maps) = maps {
-                for a in 0..12 {
-                    for b in 0..12 {
-                        let mab = rho * table.unit_mass[a][b];
-                        let mut blk = Matrix3::zeros();
-                        for i in 0..3 {
-                            for j in 0..3 {
-                                blk[(i, j)] = h * k[3 * a + i][3 * b + j];
-                            }
-                            blk[(i, i)] += mab;
+                for (a, b, ma, mb) in slot_pairs(maps, me) {
+                    let mab = rho * table.unit_mass[a][b];
+                    let mut blk = Matrix3::zeros();
+                    for i in 0..3 {
+                        for j in 0..3 {
+                            blk[(i, j)] = h * k[3 * a + i][3 * b + j];
                         }
-                        let ma = maps[3 * me.nodes[a / 3] + a % 3];
-                        let mb = maps[3 * me.nodes[b / 3] + b % 3];
-                        block_entries(&ma, &mb, &blk, |_, _, v| values.push(v));
+                        blk[(i, i)] += mab;
                     }
+                    block_entries(ma, mb, &blk, |_, _, v| values.push(v));
                 }
             }
             for a in 0..12 {
@@ -1753,6 +1745,17 @@ impl NetElements<'_> {
         }
         part
     }
+}
+
+/// The 12 x 12 slot pairs `(a, b, map of a, map of b)` of element `me` (local slot `a` is
+/// coordinate `a % 3` of node `a / 3`), in the one order that both the element loop's values
+/// and [`Plant::element_keys`] follow.
+fn slot_pairs<'m>(
+    maps: &'m [SlotMap],
+    me: &'m MeshElement,
+) -> impl Iterator<Item = (usize, usize, &'m SlotMap, &'m SlotMap)> + 'm {
+    let map = move |a: usize| &maps[3 * me.nodes[a / 3] + a % 3];
+    (0..12).flat_map(move |a| (0..12).map(move |b| (a, b, map(a), map(b))))
 }
 
 /// Pushes `G_aᵀ B G_b` for the 3x3 block `B` between slots a and b.
