@@ -54,6 +54,14 @@ fn main() {
     let mut plant = Plant::new(p).unwrap();
     if std::env::var_os("LOAD").is_some() {
         plant.read_state(&std::fs::read(&file).unwrap()).unwrap();
+        let st = plant.stats();
+        println!(
+            "loaded at t {}: it {} fac {} retries {}",
+            plant.time(),
+            st.newton_iterations,
+            st.factorisations,
+            st.retries
+        );
     }
     if let Some(t) = env("T_STOP") {
         // Straight to an internal time (a failing step's start), inputs from the PD loop.

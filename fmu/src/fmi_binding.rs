@@ -430,6 +430,18 @@ pub static INTEGER_PARAMETERS: &[IntegerParameter] = &[
         },
     },
     IntegerParameter {
+        name: "solver.anderson_depth",
+        min: 0,
+        max: crate::capture::params::MAX_ANDERSON_DEPTH as i32,
+        tunable: true,
+        description: "modified-Newton iterates mixed by Anderson acceleration (0: plain modified Newton; the converged step is the same to the Newton tolerance)",
+        get: |s| saturate(s.plant.solver.anderson_depth),
+        set: |s, v| {
+            s.plant.solver.anderson_depth = count(v)?;
+            Ok(())
+        },
+    },
+    IntegerParameter {
         name: "solver.threads",
         min: 1,
         max: 64,

@@ -2,29 +2,17 @@
 //! the element runs are fixed and summed in order, so a plant on 1, 2 or 3 threads reaches the
 //! bit-identical state (the property a restored FMU state relies on), through contact.
 
-use netpocket::capture::params::{NetParams, PlantParams, TargetParams};
+use netpocket::capture::params::PlantParams;
 use netpocket::capture::state_bytes::StateWriter;
 use netpocket::plant::Plant;
 
-/// The state bytes after 0.3 s of a target thrown into the coarse pocket's +x panel.
+#[path = "common/thrown.rs"]
+mod thrown;
+use thrown::{run_thrown, thrown_params};
+
+/// The state bytes after 0.3 s of the thrown target, and the steps in contact.
 fn state_after(threads: usize) -> (Vec<u8>, usize) {
-    let mut p = PlantParams {
-        net: NetParams::with_element_size(2.0),
-        ..PlantParams::default()
-    };
-    p.solver.threads = threads;
-    let radius = p.target.shape.bounding_radius();
-    p.target = TargetParams {
-        r0: [p.rods.inradius() - radius - 0.02, -7.0, 0.0],
-        v0: [0.5, 0.0, 0.0],
-        ..p.target.clone()
-    };
-    let mut plant = Plant::new(p).unwrap();
-    let mut contact_steps = 0;
-    for k in 1..=30 {
-        plant.step_to(0.01 * k as f64).unwrap();
-        contact_steps += usize::from(plant.outputs().contact.points > 0);
-    }
+    let (plant, contact_steps) = run_thrown(thrown_params(|p| p.solver.threads = threads));
     let mut w = StateWriter::default();
     plant.write_state(&mut w);
     (w.bytes, contact_steps)

@@ -310,6 +310,10 @@ impl Default for TargetParams {
     }
 }
 
+/// Largest `solver.anderson_depth`: deeper histories only cost least-squares work (each
+/// difference is a column of an `n x depth` QR factorisation per iteration).
+pub const MAX_ANDERSON_DEPTH: usize = 50;
+
 /// Time integration and Newton settings (net-physics.md, section 4).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SolverParams {
@@ -329,6 +333,9 @@ pub struct SolverParams {
     pub max_newton_iter: usize,
     /// Step halvings tried before a communication step is discarded, 6.
     pub max_step_halvings: usize,
+    /// Depth of the Anderson mixing of modified-Newton iterates (differences kept), 6; 0 is
+    /// plain modified Newton (see [`crate::plant::anderson`]).
+    pub anderson_depth: usize,
     /// Threads for the net's element loop, 2 (at most [`crate::plant::ELEMENT_RUNS`] are
     /// used; results do not depend on it). 1 for sweeps that already run one FMU per core.
     pub threads: usize,
@@ -343,6 +350,7 @@ impl Default for SolverParams {
             newton_dx_tol: 1e-10,
             max_newton_iter: 100,
             max_step_halvings: 6,
+            anderson_depth: 6,
             threads: 2,
         }
     }
@@ -543,6 +551,15 @@ impl PlantParams {
             return Err(ParamError::new(
                 "solver.max_step_halvings",
                 "more than 30 halvings is below f64 time resolution",
+            ));
+        }
+        if s.anderson_depth > MAX_ANDERSON_DEPTH {
+            return Err(ParamError::new(
+                "solver.anderson_depth",
+                format!(
+                    "must be 0 to {MAX_ANDERSON_DEPTH} (0: plain modified Newton), got {}",
+                    s.anderson_depth
+                ),
             ));
         }
         if s.threads == 0 || s.threads > 64 {
