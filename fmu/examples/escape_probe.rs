@@ -1,13 +1,14 @@
 //! Diagnostic: the escape scenario with the PD loop of tests/plant_escape.rs; saves the plant
 //! state at T_SAVE to STATE_FILE, or (LOAD=1) resumes from it, in communication steps of DT
 //! (s, 0.05) up to T_END. Parameters: ES, NB, SHEAR, SB, CF, VS, MU, RE, RI, NT, DXT
-//! (newton_dx_tol), MI, H, TH (threads). T_STOP: after loading, one `step_to(T_STOP)` (the start
+//! (newton_dx_tol), MI, AD (anderson_depth), H, TH (threads). T_STOP: after loading, one `step_to(T_STOP)` (the start
 //! of a failing internal step) and the state there. At the end (CMP_H overrides the step they
 //! use): FD=1 checks the Newton matrix's columns against finite differences, NEWTON_CMP=1 runs
 //! full Newton with the analytic and the finite-difference matrix, NEWTON_PATH=1 replays the
 //! solver's reuse-then-refactor path, LINE=1 samples the residual between two full-Newton
 //! iterates (LINE_IT, 5) for kinks (see the functions' docs); PRINT_W=1 prints the spacecraft's
-//! rate after every communication step.
+//! rate after every communication step; PRINT_V0=1 the committed approach speeds of the points
+//! in contact every 0.25 s.
 use netpocket::capture::params::{NetParams, PlantParams};
 use netpocket::capture::state_bytes::StateWriter;
 use netpocket::plant::Plant;
@@ -47,11 +48,45 @@ fn main() {
     if let Some(v) = env("TH") {
         p.solver.threads = v as usize;
     }
+    if let Some(v) = env("AD") {
+        p.solver.anderson_depth = v as usize;
+    }
     if let Some(v) = env("MI") {
         p.solver.max_newton_iter = v as usize;
     }
     let file = std::env::var("STATE_FILE").unwrap_or("/tmp/escape_state.bin".into());
     let mut plant = Plant::new(p).unwrap();
+    if let Ok(path) = std::env::var("FMU_STATE") {
+        // A state written by fmi2SerializeFMUstate (tools/dump_fmu_state.py): its plant with the
+        // FMU's inputs; REPLAY_TO: one step_to there (the discarded step's end).
+        plant = plant_of_fmu_state(&std::fs::read(&path).unwrap());
+        println!("FMU state at t {}", plant.time());
+        if let Some(v) = env("AD") {
+            plant.params.solver.anderson_depth = v as usize;
+        }
+        if let Some(t) = env("REPLAY_TO") {
+            if let Err(e) = plant.step_to(t) {
+                println!("{e}");
+            }
+            println!("stats {:?}", plant.stats());
+            if let Some(h) = env("CMP_H") {
+                plant.params.solver.step = h;
+            }
+            if std::env::var_os("FD").is_some() {
+                fd_check(&plant);
+            }
+            if std::env::var_os("NEWTON_CMP").is_some() {
+                newton_compare(&plant);
+            }
+            if std::env::var_os("LINE").is_some() {
+                residual_line(&plant);
+            }
+            if std::env::var_os("ELEMENTS").is_some() {
+                element_extremes(&plant);
+            }
+            return;
+        }
+    }
     if std::env::var_os("LOAD").is_some() {
         plant.read_state(&std::fs::read(&file).unwrap()).unwrap();
         let st = plant.stats();
@@ -104,6 +139,20 @@ fn main() {
                 plant.stats().newton_iterations
             );
         }
+        if k % 5 == 0 && std::env::var_os("PRINT_V0").is_some() {
+            // The committed approach speeds of the points in contact (m/s).
+            let mut v0: Vec<f64> = plant
+                .contact_memory()
+                .into_iter()
+                .filter(|v| *v > 0.0)
+                .collect();
+            v0.sort_by(|a, b| a.total_cmp(b));
+            println!(
+                "t {:.2} approach speeds {:?}",
+                s.t,
+                v0.iter().map(|v| format!("{v:.1e}")).collect::<Vec<_>>()
+            );
+        }
         if k % 5 == 0 {
             let c = &plant.outputs().contact;
             println!("t {:5.2} tgt y {:+.4} v {:+.4} sc y {:+.4} pts {} F {:.1} pen {:.2e} face {:.1} wall {:.1?} it {} fac {} retries {}",
@@ -137,6 +186,56 @@ fn main() {
     }
 }
 
+/// Per element, the smallest area ratio `|r_x x r_y| / |r0_x x r0_y|`, the strain range and the
+/// largest |curvature| over its Gauss points at the current state (ELEMENTS=1): the ten most
+/// collapsed elements.
+fn element_extremes(plant: &Plant) {
+    let mesh = plant.mesh();
+    let x = &plant.state().x;
+    let mut rows = Vec::new();
+    for el in 0..mesh.elements.len() {
+        let table = &mesh.tables[mesh.elements[el].table];
+        let e = mesh.element_coords(x, el);
+        let (mut eps_max, mut eps_min, mut kap) = (f64::MIN, f64::MAX, 0.0f64);
+        let mut area = f64::MAX;
+        for g in 0..table.gauss.len() {
+            let reference = &mesh.element_references[el];
+            let (eps, k) = netpocket::ancf::element::gauss_point_strains(table, reference, &e, g);
+            // |r_x x r_y| over its reference value, from the metric.
+            let m = &reference.metric[g];
+            let (xx, yy, xy) = (2.0 * eps[0] + m[0], 2.0 * eps[1] + m[1], eps[2] + m[2]);
+            area = area.min(((xx * yy - xy * xy) / (m[0] * m[1] - m[2] * m[2])).sqrt());
+            eps_max = eps_max.max(eps[0]).max(eps[1]);
+            eps_min = eps_min.min(eps[0]).min(eps[1]);
+            kap = kap.max(k.iter().fold(0.0f64, |m, v| m.max(v.abs())));
+        }
+        rows.push((area, el, eps_min, eps_max, kap));
+    }
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for r in rows.iter().take(10) {
+        println!(
+            "element {}: area ratio min {:.3e}, strain {:.3e} .. {:.3e}, |kappa| max {:.3e} 1/m",
+            r.1, r.0, r.2, r.3, r.4
+        );
+    }
+}
+
+/// The plant of a serialized NetPocket FMU state (its guid read from the bytes themselves).
+fn plant_of_fmu_state(bytes: &[u8]) -> Plant {
+    use netpocket_fmi::model::Model;
+    let len = u64::from_le_bytes(bytes[12..20].try_into().unwrap()) as usize;
+    let guid = std::str::from_utf8(&bytes[20..20 + len]).unwrap();
+    let ctx = netpocket_fmi::model::InstantiateContext {
+        instance_name: "replay".into(),
+        kind: netpocket_fmi::model::FmuKind::CoSimulation,
+        resource_dir: None,
+        logging_on: false,
+    };
+    let template = netpocket::fmi_binding::NetPocket::instantiate(&ctx).unwrap();
+    let (_, model) = netpocket_fmi::fmu_state::deserialize(bytes, guid, template).unwrap();
+    model.plant().expect("an initialised plant").clone()
+}
+
 /// Full Newton for a few iterations, then the residual sampled along the segment between the
 /// last two iterates (LINE=1): spikes of its second difference locate kinks of the residual.
 pub fn residual_line(plant: &Plant) {
@@ -162,6 +261,25 @@ pub fn residual_line(plant: &Plant) {
             plant.newton_residual_with_memory(&up, &mut memory.clone())
         })
         .collect();
+    let m0 = prev.len() - 12;
+    println!("border unknowns from {:?}", &prev[m0..]);
+    println!("border unknowns to   {:?}", &u[m0..]);
+    let dmax = prev
+        .iter()
+        .zip(&u)
+        .take(m0)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    println!("largest net velocity change {dmax:.3e} m/s");
+    if let Some(row) = env("LINE_ROW") {
+        let row = row as usize;
+        for k in (0..=n).step_by(20) {
+            println!(
+                "s {:.3} row {row} {:.6e}",
+                k as f64 / n as f64,
+                rows[k][row]
+            );
+        }
+    }
     let m = rows[0].len();
     // Per row, the largest second difference along the segment; report the worst rows.
     let mut worst: Vec<(f64, usize, usize)> = (0..m)

@@ -51,7 +51,7 @@ impl ElementReference {
         let mut metric = [[0.0; 3]; N_GAUSS];
         let mut curvature = [[0.0; 3]; N_GAUSS];
         for g in 0..N_GAUSS {
-            let k = Kinematics::new(&table.gauss[g], e0);
+            let k = Kinematics::new(&table.gauss[g], e0, 0.0);
             if !(k.nlen.is_finite() && k.nlen > 1e-12) {
                 return Err(AncfError::invalid(
                     "reference coordinates",
@@ -59,7 +59,10 @@ impl ElementReference {
                 ));
             }
             metric[g] = [k.rx.dot(&k.rx), k.ry.dot(&k.ry), k.rx.dot(&k.ry)];
-            curvature[g] = k.raw_curvature();
+            // With the same regularised normal as the current state's, so that the reference
+            // (and any rigid motion of it) is free of curvature strain.
+            let floored = Kinematics::new(&table.gauss[g], e0, collapse_floor(&metric[g]));
+            curvature[g] = floored.raw_curvature();
         }
         Ok(Self { metric, curvature })
     }
@@ -74,6 +77,26 @@ struct Kinematics {
     rxy: Vector3<f64>,
     nhat: Vector3<f64>,
     nlen: f64,
+}
+
+/// Share of the reference area element `|r0_x × r0_y|` added (in quadrature) to the current
+/// one where the normal is normalised, `n̂ = n / sqrt(|n|² + (COLLAPSE_FLOOR |n0|)²)`.
+///
+/// A net crumples: where the rods gather the mouth an element can collapse (`r_x × r_y → 0`,
+/// measured down to 1e-5 of its reference area at 14.6 s of the escape scenario), and the unit
+/// normal and with it the curvature `r_xx·n̂` become singular; Newton then failed at any step
+/// length. With the floor, a collapsed element's curvature fades out instead (a crumpled net has
+/// no plate bending), and elsewhere the curvature changes by `(COLLAPSE_FLOOR |n0|/|n|)²/2`:
+/// 5e-5 at the reference area, 0.5 % at a tenth of it. The force stays the exact gradient of
+/// the energy with this normal, and the tangent its Jacobian.
+pub const COLLAPSE_FLOOR: f64 = 1e-2;
+
+/// The normal's floor at a Gauss point of reference metric `[G_xx, G_yy, G_xy]`.
+fn collapse_floor(metric: &[f64; 3]) -> f64 {
+    COLLAPSE_FLOOR
+        * (metric[0] * metric[1] - metric[2] * metric[2])
+            .max(0.0)
+            .sqrt()
 }
 
 fn v3(a: &[f64; 3]) -> Vector3<f64> {
@@ -95,11 +118,13 @@ fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 }
 
 impl Kinematics {
-    fn new(s: &ShapeSample, e: &ElementCoords) -> Self {
+    /// The kinematics at sample `s`; `floor` (the [`COLLAPSE_FLOOR`] share of the reference
+    /// `|r0_x × r0_y|`, 0 for the reference itself) regularises the normal's length.
+    fn new(s: &ShapeSample, e: &ElementCoords, floor: f64) -> Self {
         let rx = comb(&s.sx, e);
         let ry = comb(&s.sy, e);
         let n = rx.cross(&ry);
-        let nlen = n.norm();
+        let nlen = (n.norm_squared() + floor * floor).sqrt();
         Self {
             rx,
             ry,
@@ -126,8 +151,8 @@ pub fn gauss_point_strains(
     e: &ElementCoords,
     g: usize,
 ) -> ([f64; 3], [f64; 3]) {
-    let k = Kinematics::new(&table.gauss[g], e);
     let m = &reference.metric[g];
+    let k = Kinematics::new(&table.gauss[g], e, collapse_floor(m));
     let eps = [
         0.5 * (k.rx.dot(&k.rx) - m[0]),
         0.5 * (k.ry.dot(&k.ry) - m[1]),
@@ -265,8 +290,8 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
     for g in 0..N_GAUSS {
         let s = &table.gauss[g];
         let w = table.gauss_area[g];
-        let k = Kinematics::new(s, e);
         let m0 = &reference.metric[g];
+        let k = Kinematics::new(s, e, collapse_floor(m0));
         let k0 = &reference.curvature[g];
         let eps = [
             0.5 * (k.rx.dot(&k.rx) - m0[0]),
@@ -520,10 +545,28 @@ mod tests {
 
     fn check_gradient_and_tangent(m: &dyn PlateMaterial, stretch: f64, amp: f64) {
         let (a, b) = (0.8, 1.1);
+        let e0 = flat_coords(a, b);
+        check_gradient_and_tangent_at(m, a, b, &perturbed(&e0, amp, stretch));
+    }
+
+    /// `e` gathered towards the x axis by `squash` (positions' and slopes' y and z scaled by
+    /// it): `r_x × r_y` scales with `squash`, and vanishes at 0.
+    fn squashed(e: &ElementCoords, squash: f64) -> ElementCoords {
+        let mut e = *e;
+        for slot in e.iter_mut() {
+            slot[1] *= squash;
+            slot[2] *= squash;
+        }
+        e
+    }
+
+    /// Force = energy gradient and tangent = force Jacobian (central differences) at `e`, for
+    /// the flat `a x b` reference.
+    fn check_gradient_and_tangent_at(m: &dyn PlateMaterial, a: f64, b: f64, e: &ElementCoords) {
         let t = ElementTable::new(a, b);
         let e0 = flat_coords(a, b);
         let r = ElementReference::new(&t, &e0).unwrap();
-        let e = perturbed(&e0, amp, stretch);
+        let e = *e;
         let mut f = [0.0; N_DOF];
         let mut kmat = [[0.0; N_DOF]; N_DOF];
         let req = TangentRequest {
@@ -574,6 +617,45 @@ mod tests {
         check_gradient_and_tangent(&net, 1.003, 2e-4);
         // slack: 0.5 % compression with folds
         check_gradient_and_tangent(&net, 0.995, 0.03);
+    }
+
+    /// A collapsing element (`|r_x × r_y|` down to 1e-4 of its reference, as the rods gather the
+    /// mouth): with the normal's floor the force is still the energy's gradient and the tangent
+    /// its Jacobian, for the bending-dominated isotropic plate and for the net.
+    #[test]
+    fn collapsing_element_keeps_an_exact_gradient_and_tangent() {
+        let plate = IsotropicPlate::new(70e9, 0.3, 5e-3, 2700.0).unwrap();
+        let net = NetPlate::kevlar_default();
+        let (a, b) = (0.8, 1.1);
+        let e0 = flat_coords(a, b);
+        for squash in [0.3, 1e-2, 1e-4] {
+            let e = squashed(&perturbed(&e0, 0.02, 1.0), squash);
+            check_gradient_and_tangent_at(&plate, a, b, &e);
+            check_gradient_and_tangent_at(&net, a, b, &e);
+        }
+    }
+
+    /// Fully collapsed (`r_x × r_y = 0` at every Gauss point): the unit normal is undefined, the
+    /// regularised one is zero, and the force is finite (it was NaN before the floor) with no
+    /// bending part: the same force as a bending-free plate's.
+    #[test]
+    fn collapsed_element_has_a_finite_force_without_bending() {
+        let (a, b) = (0.8, 1.1);
+        let t = ElementTable::new(a, b);
+        let e0 = flat_coords(a, b);
+        let r = ElementReference::new(&t, &e0).unwrap();
+        let e = squashed(&perturbed(&e0, 0.02, 1.0), 0.0);
+        for g in 0..N_GAUSS {
+            let (_, kappa) = gauss_point_strains(&t, &r, &e, g);
+            assert!(kappa.iter().all(|k| *k == 0.0), "{kappa:?}");
+        }
+        let net = NetPlate::kevlar_default();
+        let f = force_of(&t, &r, &net, &e);
+        assert!(f.iter().all(|x| x.is_finite()), "{f:?}");
+        assert!(
+            f.iter().any(|x| *x != 0.0),
+            "a collapsed element is strained"
+        );
     }
 
     #[test]

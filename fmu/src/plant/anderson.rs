@@ -61,9 +61,10 @@ impl Anderson {
         self.iterates.is_empty()
     }
 
-    /// Records the pair `(u, f)` (`f = -P⁻¹ r(u)`) and returns the next iterate: `u + f` with
-    /// no history, the mixed iterate otherwise.
-    pub fn next(&mut self, u: &[f64], f: &[f64]) -> Vec<f64> {
+    /// Records the pair `(u, f)` (`f = -P⁻¹ r(u)`) and returns the mixed next iterate, or
+    /// `None` when there is nothing to mix (no earlier pair, or only dependent ones): the next
+    /// iterate is then the plain `u + f`.
+    pub fn next(&mut self, u: &[f64], f: &[f64]) -> Option<Vec<f64>> {
         debug_assert_eq!(u.len(), f.len());
         self.iterates.push_back(u.to_vec());
         self.increments.push_back(f.to_vec());
@@ -71,11 +72,10 @@ impl Anderson {
             self.iterates.pop_front();
             self.increments.pop_front();
         }
-        let plain: Vec<f64> = u.iter().zip(f).map(|(a, b)| a + b).collect();
         loop {
             let m = self.iterates.len() - 1;
             if m == 0 {
-                return plain;
+                return None;
             }
             let n = u.len();
             let df = DMatrix::from_fn(n, m, |i, j| {
@@ -103,7 +103,7 @@ impl Anderson {
                 self.increments.pop_front();
                 continue;
             };
-            let mut next = plain.clone();
+            let mut next: Vec<f64> = u.iter().zip(f).map(|(a, b)| a + b).collect();
             for (j, g) in gamma.iter().enumerate() {
                 let (u0, u1) = (&self.iterates[j], &self.iterates[j + 1]);
                 let (f0, f1) = (&self.increments[j], &self.increments[j + 1]);
@@ -112,7 +112,7 @@ impl Anderson {
                 }
             }
             if next.iter().all(|x| x.is_finite()) {
-                return next;
+                return Some(next);
             }
             self.iterates.pop_front();
             self.increments.pop_front();
@@ -147,7 +147,9 @@ mod tests {
             for _ in 0..its {
                 let uv = DVector::from_column_slice(&u);
                 let f = -(&p_inv * (&a * uv - &b));
-                u = aa.next(&u, f.as_slice());
+                u = aa
+                    .next(&u, f.as_slice())
+                    .unwrap_or_else(|| (DVector::from_column_slice(&u) + &f).as_slice().to_vec());
             }
             (DVector::from_column_slice(&u) - &exact).amax()
         };
@@ -157,13 +159,24 @@ mod tests {
         assert!(plain > 1e-3, "plain error {plain:e}");
     }
 
-    /// Depth 0 is plain modified Newton: `u + f`.
+    /// Depth 0 is plain modified Newton: nothing is mixed.
     #[test]
     fn depth_zero_is_the_plain_step() {
         let mut aa = Anderson::new(0);
-        assert_eq!(aa.next(&[1.0, 2.0], &[0.5, -1.0]), vec![1.5, 1.0]);
-        assert_eq!(aa.next(&[1.5, 1.0], &[0.25, -0.5]), vec![1.75, 0.5]);
+        assert_eq!(aa.next(&[1.0, 2.0], &[0.5, -1.0]), None);
+        assert_eq!(aa.next(&[1.5, 1.0], &[0.25, -0.5]), None);
         assert_eq!(aa.len(), 1);
+    }
+
+    /// Two pairs of a linear map in one dimension: the secant step lands on the fixed point.
+    #[test]
+    fn one_difference_is_the_secant_step() {
+        // g(u) = 0.5 u + 1, fixed point 2; f = g(u) - u = 1 - 0.5 u.
+        let f = |u: f64| 1.0 - 0.5 * u;
+        let mut aa = Anderson::new(1);
+        assert_eq!(aa.next(&[0.0], &[f(0.0)]), None);
+        let x = aa.next(&[1.0], &[f(1.0)]).expect("mixed");
+        assert!((x[0] - 2.0).abs() < 1e-14, "{x:?}");
     }
 
     /// Repeated (dependent) increments are dropped instead of producing a non-finite step.
@@ -172,8 +185,8 @@ mod tests {
         let mut aa = Anderson::new(3);
         aa.next(&[0.0, 0.0], &[1.0, 1.0]);
         let x = aa.next(&[1.0, 1.0], &[1.0, 1.0]);
-        // ΔF = 0: rank deficient, so the step is the plain one.
-        assert_eq!(x, vec![2.0, 2.0]);
+        // ΔF = 0: rank deficient, so nothing is mixed.
+        assert_eq!(x, None);
         assert_eq!(aa.len(), 1);
     }
 }

@@ -1046,12 +1046,19 @@ impl Plant {
                 .expect("factorised above")
                 .solve(&mut delta)?;
             let base_u = u.clone();
-            for d in delta.iter_mut() {
-                *d = -*d;
-            }
-            u = mixing.next(&base_u, &delta);
-            for ((d, b), x) in delta.iter_mut().zip(&base_u).zip(&u) {
-                *d = b - x;
+            let increment: Vec<f64> = delta.iter().map(|d| -d).collect();
+            match mixing.next(&base_u, &increment) {
+                Some(mixed) => {
+                    for ((d, b), x) in delta.iter_mut().zip(&base_u).zip(&mixed) {
+                        *d = b - x;
+                    }
+                    u = mixed;
+                }
+                None => {
+                    for (ui, d) in u.iter_mut().zip(&delta) {
+                        *ui -= d;
+                    }
+                }
             }
             last_dx = h * inf_norm(&delta);
             base = Some(NewtonBase {
