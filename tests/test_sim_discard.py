@@ -14,6 +14,8 @@ import pytest
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))
 
+from fmpy.fmi1 import FMICallException  # noqa: E402
+from fmpy.fmi2 import fmi2Discard  # noqa: E402
 from netpocket_sim.master import MasterOptions, SimulationError, simulate  # noqa: E402
 from netpocket_sim.report import run_metrics  # noqa: E402
 from standins import stand_ins  # noqa: E402,F401 - the fixture
@@ -67,23 +69,53 @@ def test_wall_limit_stops_at_the_last_point_reached(stand_ins):
         simulate(plant, ctl, MasterOptions(wall_limit=0.0, **opts))
 
 
-def test_a_real_plant_discard_carries_the_plant_s_reason(plant_fmu, controller_fmu):
+def test_a_real_plant_discard_carries_the_plant_s_reason_and_its_state(plant_fmu, controller_fmu, tmp_path):
     """The shipped plant logs why it discards only under its ``logStatusDiscard`` category; the
     master switches that category on (fmi2SetDebugLogging) although debug logging is off, so
-    the run's message says why. Newton is made to fail at the first step."""
+    the run's message says why. Newton is made to fail at the first step. The plant's state
+    just before that step is saved, and a fresh instance restored from it discards the same
+    step again (the offline replay of a discard)."""
+    failing = {
+        "solver.newton_tol": 1e-300,
+        "solver.max_newton_iter": 1,
+        "solver.max_step_halvings": 0,
+    }
     res = simulate(
         plant_fmu,
         controller_fmu,
-        MasterOptions(
-            stop_time=0.05,
-            step_size=0.01,
-            plant_parameters={
-                "solver.newton_tol": 1e-300,
-                "solver.max_newton_iter": 1,
-                "solver.max_step_halvings": 0,
-            },
-        ),
+        MasterOptions(stop_time=0.05, step_size=0.01, plant_parameters=failing, discard_state_dir=tmp_path),
     )
     assert res.status == "discarded" and res.last_time == 0.0
     assert "NetPocket discarded the step from t = 0 s" in res.message
     assert "newton: no convergence in 1 iterations" in res.message, res.message
+    assert res.discard_state == tmp_path / "NetPocket.fmustate"
+    assert f"its state before that step (t = 0 s, inputs set): {res.discard_state}" in res.message
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(plant_fmu))
+    unzipped = extract(str(plant_fmu))
+    replay = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=unzipped,
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName="replay",
+    )
+    replay.instantiate()
+    try:
+        replay.setupExperiment(startTime=0.0)
+        replay.enterInitializationMode()
+        replay.exitInitializationMode()
+        state = replay.deSerializeFMUstate(res.discard_state.read_bytes())
+        replay.setFMUstate(state)
+        replay.freeFMUstate(state)
+        names = {v.name: v.valueReference for v in md.modelVariables}
+        # the failing solver settings came back with the state
+        assert replay.getInteger([names["solver.max_newton_iter"]]) == [1]
+        with pytest.raises(FMICallException) as failed:
+            replay.doStep(0.0, 0.01)
+        assert failed.value.status == fmi2Discard
+    finally:
+        replay.terminate()
+        replay.freeInstance()

@@ -43,6 +43,7 @@ def run_capture(
     scheme: str = "gauss-seidel",
     windows: Windows = Windows(),
     wall_limit: float | None = None,
+    discard_state_dir: str | Path | None = None,
 ) -> CaptureRun:
     """Run ``scenario`` on the two FMUs and compute system.md's metrics: the attitude error
     from the plant's quaternion ``sc.q`` against the controller's q_d, the position error of
@@ -53,6 +54,8 @@ def run_capture(
         record: outputs to record (None: all).
         scheme: the master's coupling scheme.
         wall_limit: s of wall time after which the run stops (metrics of the part run).
+        discard_state_dir: where a discarding FMU's serialized state goes (see
+            :class:`~.master.MasterOptions`).
     """
     plant = FmuInterface.read(plant_fmu)
     controller = FmuInterface.read(controller_fmu)
@@ -66,6 +69,7 @@ def run_capture(
         record=record,
         scheme=scheme,
         wall_limit=wall_limit,
+        discard_state_dir=discard_state_dir,
     )
     started = time.perf_counter()
     result = simulate(plant_fmu, controller_fmu, options)

@@ -66,7 +66,14 @@ def _cmd_capture(a: argparse.Namespace) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         run = run_capture(
-            plant, ctl, scenario, stop_time=a.stop_time, step_size=a.step_size, scheme=a.scheme, wall_limit=a.wall_limit
+            plant,
+            ctl,
+            scenario,
+            stop_time=a.stop_time,
+            step_size=a.step_size,
+            scheme=a.scheme,
+            wall_limit=a.wall_limit,
+            discard_state_dir=a.out,
         )
     for w in caught:
         print(f"warning: {w.message}", file=sys.stderr)

@@ -21,7 +21,10 @@ outputs are set as the plant's inputs. Row 0 of the record is t_0.
 
 fmi2Discard from a doStep ends the run at ``fmi2LastSuccessfulTime`` (when the FMU reports
 it, else t_k): a fixed-step master has no smaller step to retry, so the result carries
-``status="discarded"`` and the reason. fmi2Error/fmi2Fatal raise :class:`SimulationError`
+``status="discarded"`` and the reason. With ``discard_state_dir`` set, the master keeps a
+snapshot of each FMU (fmi2GetFMUstate) taken just before its doStep, inputs set, and on a
+discard writes the discarding FMU's one there (fmi2SerializeFMUstate, ``<name>.fmustate``):
+an instance restored from it and stepped from t_k by h replays the failing step offline. fmi2Error/fmi2Fatal raise :class:`SimulationError`
 with the FMU's last log messages. Both instances are always terminated (when legal) and
 freed, also on exceptions.
 """
@@ -63,6 +66,9 @@ class MasterOptions:
         logging_on: pass loggingOn to fmi2Instantiate (debug logging of the FMUs).
         wall_limit: s of wall time after which the run stops at the last communication point
             reached (status "wall-limit", the rows so far kept); None: no limit.
+        discard_state_dir: folder for the serialized state of an FMU that discards a step,
+            as it was just before that step (``<name>.fmustate``, created if missing); None:
+            not written (and no snapshots taken).
     """
 
     stop_time: float
@@ -74,6 +80,7 @@ class MasterOptions:
     scheme: str = "gauss-seidel"
     logging_on: bool = False
     wall_limit: float | None = None
+    discard_state_dir: str | Path | None = None
 
     def validate(self) -> None:
         """Raise ValueError naming the offending option."""
@@ -113,6 +120,8 @@ class SimulationResult:
         unwired: connections of system.md one FMU lacks (see :class:`~.wiring.Wiring`).
         logs: component name -> the FMU's log messages.
         plant: the plant's interface; controller: the controller's.
+        discard_state: the file holding the discarding FMU's serialized state (see
+            :attr:`MasterOptions.discard_state_dir`), else None.
     """
 
     data: np.ndarray
@@ -123,6 +132,7 @@ class SimulationResult:
     logs: dict[str, list[str]]
     plant: FmuInterface
     controller: FmuInterface
+    discard_state: Path | None = None
 
     def column(self, name: str) -> np.ndarray:
         """One recorded column; KeyError naming the variable if it was not recorded."""
@@ -219,7 +229,9 @@ def simulate(
     c = Component(controller, CONTROLLER, options.logging_on)
     try:
         with p, c:
-            status, last, message, rows = _run(p, c, wiring, options, times, p_rec, c_rec, data)
+            status, last, message, rows, state_file = _run(
+                p, c, wiring, options, times, p_rec, c_rec, data
+            )
     except (_Discarded, FMICallException) as exc:
         raise SimulationError(
             f"{exc} (outside a communication step)\n{PLANT} log:\n{p.log.tail()}\n"
@@ -234,7 +246,55 @@ def simulate(
         logs={PLANT: list(p.log.messages), CONTROLLER: list(c.log.messages)},
         plant=plant,
         controller=controller,
+        discard_state=state_file,
     )
+
+
+class _Snapshots:
+    """The last pre-step FMU state of each component (fmi2GetFMUstate), when asked for."""
+
+    def __init__(self, folder: str | Path | None) -> None:
+        self.folder = None if folder is None else Path(folder)
+        self.states: dict[str, tuple[Component, object]] = {}
+        self.failed: dict[str, str] = {}
+
+    def take(self, comp: Component) -> None:
+        """Replace ``comp``'s snapshot by its current state (an FMU that cannot is noted)."""
+        if self.folder is None or comp.name in self.failed:
+            return
+        self.free(comp.name)
+        try:
+            self.states[comp.name] = (comp, comp.fmu.getFMUstate())
+        except Exception as exc:  # noqa: BLE001 - optional FMI capability
+            self.failed[comp.name] = str(exc)
+
+    def free(self, name: str) -> None:
+        if name in self.states:
+            comp, state = self.states.pop(name)
+            try:
+                comp.fmu.freeFMUstate(state)
+            except Exception:  # noqa: BLE001, S110 - an instance in error frees it with itself
+                pass
+
+    def free_all(self) -> None:
+        for name in list(self.states):
+            self.free(name)
+
+    def save(self, comp: Component, t: float) -> tuple[Path | None, str]:
+        """Serialize ``comp``'s snapshot to ``folder/<name>.fmustate``; the file (None if there
+        is none) and a line for the run's message."""
+        if self.folder is None:
+            return None, ""
+        if comp.name not in self.states:
+            why = self.failed.get(comp.name, "no snapshot")
+            return None, f"; its state could not be saved ({why})"
+        path = self.folder / f"{comp.name}.fmustate"
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(bytes(comp.fmu.serializeFMUstate(self.states[comp.name][1])))
+        except Exception as exc:  # noqa: BLE001 - the discard is the news, not this
+            return None, f"; its state could not be saved ({exc})"
+        return path, f"; its state before that step (t = {t:.9g} s, inputs set): {path}"
 
 
 def _call(comp: Component, what: str, t: float, fn, *args) -> None:  # noqa: ANN001
@@ -279,8 +339,9 @@ def _run(
     p_rec: list[str],
     c_rec: list[str],
     data: np.ndarray,
-) -> tuple[str, float, str, int]:
-    """The initialisation and the stepping loop; returns (status, last time, message, rows)."""
+) -> tuple[str, float, str, int, Path | None]:
+    """The initialisation and the stepping loop; returns (status, last time, message, rows,
+    the discarding FMU's saved state or None)."""
     t0, t_end = float(times[0]), float(times[-1])
     p2c = [(x.start, x.end) for x in wiring.plant_to_controller]
     c2p = [(x.start, x.end) for x in wiring.controller_to_plant]
@@ -312,43 +373,50 @@ def _run(
             row[n] = u[n]
 
     store(0, t0)
+    snapshots = _Snapshots(options.discard_state_dir)
     jacobi = options.scheme == "jacobi"
-    started = time.perf_counter()
-    for k in range(len(times) - 1):
-        if options.wall_limit is not None and time.perf_counter() - started > options.wall_limit:
-            t = float(times[k])
-            msg = f"stopped at t = {t:.9g} s of {t_end:.9g} s: the wall-time limit of {options.wall_limit:g} s was reached"
-            return "wall-limit", t, msg, k + 1
-        t, h = float(times[k]), float(times[k + 1] - times[k])
-        try:
-            _call(c, "setting inputs", t, c.set_values, {b: y[a] for a, b in p2c})
-            _call(c, "fmi2DoStep", t, c.fmu.doStep, t, h)
-            u_next = _finite(c, c.get_values(c_read), t + h)
-            if not jacobi:
+    try:
+        started = time.perf_counter()
+        for k in range(len(times) - 1):
+            if options.wall_limit is not None and time.perf_counter() - started > options.wall_limit:
+                t = float(times[k])
+                msg = f"stopped at t = {t:.9g} s of {t_end:.9g} s: the wall-time limit of {options.wall_limit:g} s was reached"
+                return "wall-limit", t, msg, k + 1, None
+            t, h = float(times[k]), float(times[k + 1] - times[k])
+            try:
+                _call(c, "setting inputs", t, c.set_values, {b: y[a] for a, b in p2c})
+                snapshots.take(c)
+                _call(c, "fmi2DoStep", t, c.fmu.doStep, t, h)
+                u_next = _finite(c, c.get_values(c_read), t + h)
+                if not jacobi:
+                    u = u_next
+                    _call(p, "setting inputs", t, p.set_values, {b: u[a] for a, b in c2p})
+                snapshots.take(p)
+                _call(p, "fmi2DoStep", t, p.fmu.doStep, t, h)
+            except _Discarded as exc:
+                comp = exc.component
+                last = t
+                try:
+                    last = float(comp.fmu.getRealStatus(fmi2LastSuccessfulTime))
+                except Exception as exc2:  # noqa: BLE001 - optional in FMI 2.0
+                    comp.log.messages.append(f"[master] fmi2GetRealStatus failed: {exc2}")
+                rows = k + 1  # row k holds t_k; add a row only if the FMU got past t_k
+                if last > t + 1e-12 * max(1.0, abs(t)):
+                    y = _finite(p, p.get_values(p_read), last)
+                    store(k + 1, last)
+                    rows = k + 2
+                state_file, saved = snapshots.save(comp, t)
+                msg = (
+                    f"{comp.name} discarded the step from t = {t:.9g} s (h = {h:.3g} s); "
+                    f"fmi2LastSuccessfulTime = {last:.9g} s{saved}; last log messages:\n{comp.log.tail()}"
+                )
+                return "discarded", last, msg, rows, state_file
+            y = _finite(p, p.get_values(p_read), t + h)
+            if jacobi:
                 u = u_next
                 _call(p, "setting inputs", t, p.set_values, {b: u[a] for a, b in c2p})
-            _call(p, "fmi2DoStep", t, p.fmu.doStep, t, h)
-        except _Discarded as exc:
-            comp = exc.component
-            last = t
-            try:
-                last = float(comp.fmu.getRealStatus(fmi2LastSuccessfulTime))
-            except Exception as exc2:  # noqa: BLE001 - optional in FMI 2.0
-                comp.log.messages.append(f"[master] fmi2GetRealStatus failed: {exc2}")
-            rows = k + 1  # row k holds t_k; add a row only if the FMU got past t_k
-            if last > t + 1e-12 * max(1.0, abs(t)):
-                y = _finite(p, p.get_values(p_read), last)
-                store(k + 1, last)
-                rows = k + 2
-            msg = (
-                f"{comp.name} discarded the step from t = {t:.9g} s (h = {h:.3g} s); "
-                f"fmi2LastSuccessfulTime = {last:.9g} s; last log messages:\n{comp.log.tail()}"
-            )
-            return "discarded", last, msg, rows
-        y = _finite(p, p.get_values(p_read), t + h)
-        if jacobi:
-            u = u_next
-            _call(p, "setting inputs", t, p.set_values, {b: u[a] for a, b in c2p})
-        store(k + 1, float(times[k + 1]))
-    return "completed", t_end, "", len(times)
+            store(k + 1, float(times[k + 1]))
+        return "completed", t_end, "", len(times), None
+    finally:
+        snapshots.free_all()
 

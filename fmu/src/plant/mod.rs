@@ -25,8 +25,9 @@
 //!
 //! Newton on the whole system: the matrix is `Gᵀ (M + hθ C + h²θ² K) G` plus the rigid-body
 //! blocks and the contact coupling (faer sparse LU), reused while the residual falls fast enough
-//! (modified Newton, its iterates mixed by Anderson acceleration), refactorised when it does not. Terms of the rotation's geometric stiffness
-//! are left out of the matrix (not of the residual): they only slow convergence slightly.
+//! (modified Newton, its iterates mixed by Anderson acceleration), refactorised when it does
+//! not. Terms of the rotation's geometric stiffness are left out of the matrix (not of the
+//! residual): they only slow convergence slightly.
 
 pub mod anderson;
 pub mod attachment;
@@ -278,9 +279,10 @@ struct NewtonBase {
     fresh: bool,
 }
 
-/// Cost of one factorisation in residual evaluations (2 m mesh: LU about 30 ms, a residual
-/// about 0.5 ms; a fixed figure keeps the solver's decisions deterministic, so a restored FMU
-/// state resumes bit-identically).
+/// Cost of one factorisation in residual evaluations, as the refactorisation rule counts it
+/// (2 m mesh: a factorisation about 8.5 ms, a residual about 0.5 ms, but 20, 80 and 160 were
+/// all slower on the escape scenario, with and without Anderson mixing; a fixed figure keeps the
+/// solver's decisions deterministic, so a restored FMU state resumes bit-identically).
 pub const FACTOR_COST_EVALS: f64 = 40.0;
 
 /// Smallest backtracking fraction of a full-Newton step.
@@ -858,9 +860,9 @@ impl Plant {
     ///   only if the iterations still needed, `ln(tol / |r|) / ln ρ`, would cost more than a
     ///   factorisation ([`FACTOR_COST_EVALS`] residual evaluations);
     /// - the iterates of one matrix are mixed by Anderson acceleration over the last
-    ///   `solver.anderson_depth` differences ([`anderson`]): on the 2 m escape scenario this
-    ///   took 36 % of the Newton iterations and 15 % of the factorisations away (depth 6
-    ///   against plain modified Newton).
+    ///   `solver.anderson_depth` differences ([`anderson`]): on the 2 m escape scenario's
+    ///   8.0-8.5 s window 2,242 iterations and 523 factorisations at depth 6 against 3,157
+    ///   and 546 for plain modified Newton (depth 0, which is the old solver to the last bit).
     #[allow(clippy::type_complexity)]
     fn try_step(
         &self,
