@@ -25,7 +25,14 @@
 use super::error::AncfError;
 use super::material::PlateMaterial;
 use super::shape::{ElementTable, ShapeSample, N_DOF, N_GAUSS, N_SHAPE};
+use super::tangent_product::TangentPairs;
 use nalgebra::{Matrix3, Vector3};
+use std::cell::RefCell;
+
+thread_local! {
+    /// The element tangent's outer-product pairs, a buffer per thread.
+    static PAIRS: RefCell<TangentPairs> = RefCell::new(TangentPairs::default());
+}
 
 /// Nodal coordinates of one element by shape slot: `e[3 k + j]` is node `k`'s vector `j`
 /// (0: position r (m), 1: slope r_x (-), 2: slope r_y (-)).
@@ -111,6 +118,22 @@ fn comb(w: &[f64; N_SHAPE], e: &ElementCoords) -> Vector3<f64> {
         }
     }
     v3(&r)
+}
+
+/// Writes `of(a)` into slot `a` of the 36-vector `v` (`v[3 a + c]`), for every slot.
+fn fill_slots(v: &mut [f64], of: impl Fn(usize) -> Vector3<f64>) {
+    for a in 0..N_SHAPE {
+        v[3 * a..3 * a + 3].copy_from_slice(of(a).as_slice());
+    }
+}
+
+/// The slot values `w[a] e_q` (`e_q` the unit vector along axis `q`).
+fn unit_times(q: usize, w: &[f64; N_SHAPE]) -> impl Fn(usize) -> Vector3<f64> + '_ {
+    move |a| {
+        let mut v = Vector3::zeros();
+        v[q] = w[a];
+        v
+    }
 }
 
 fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
@@ -282,11 +305,14 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
     e_dot: Option<&ElementCoords>,
     beta: f64,
     force: &mut ElementVector,
-    mut tangent: Option<(&mut ElementMatrix, TangentRequest)>,
+    tangent: Option<(&mut ElementMatrix, TangentRequest)>,
     bending: BendingTangent,
     with_energy: bool,
 ) -> f64 {
     let mut energy = 0.0;
+    // The tangent's parts of the form `A ⊗ I3` and `A_ab ⊗ skew(v_ab)` (slot pairs a, b).
+    let mut shape_geo = [[0.0; N_SHAPE]; N_SHAPE];
+    let mut shape_skew = [[Vector3::zeros(); N_SHAPE]; N_SHAPE];
     for g in 0..N_GAUSS {
         let s = &table.gauss[g];
         let w = table.gauss_area[g];
@@ -358,7 +384,7 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
             }
         }
 
-        let Some((kmat, req)) = tangent.as_mut() else {
+        let Some((_, req)) = tangent.as_ref() else {
             continue;
         };
         let mat_coef = w * (req.stiffness + req.damping * beta);
@@ -371,24 +397,13 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
                 cme[i][j] = mat_coef * cm[i][j] + geo_coef * beta * damping_rate[i][j];
             }
         }
-        // C B_l per slot.
         let exact = bending == BendingTangent::Exact;
-        let mut cbm = [[Vector3::zeros(); 3]; N_SHAPE];
-        let mut cbb = [[Vector3::zeros(); 3]; N_SHAPE];
-        for l in 0..N_SHAPE {
-            for i in 0..3 {
-                cbm[l][i] = bm[l][0] * cme[i][0] + bm[l][1] * cme[i][1] + bm[l][2] * cme[i][2];
-                cbb[l][i] =
-                    (bb[l][0] * cb[i][0] + bb[l][1] * cb[i][1] + bb[l][2] * cb[i][2]) * mat_coef;
-            }
-        }
         // Bending geometric part (exact tangent only): Hessian of c̃·n̂ with
         // c̃ = Σ f_i M_i r_(i), S̃ likewise.
         let f = [mres[0], mres[1], 2.0 * mres[2]];
         let ct = k.rxx * f[0] + k.ryy * f[1] + k.rxy * f[2];
         let phi = ct.dot(&k.nhat);
         let ut = p * ct / k.nlen;
-        let skew_ut_t = skew(&ut).transpose();
         let (skx, sky) = (skew(&k.rx), skew(&k.ry));
         let mut gmat = [Matrix3::zeros(); N_SHAPE]; // P J_k
         let mut an = [Vector3::zeros(); N_SHAPE]; // J_kᵀ n̂
@@ -404,36 +419,76 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
             }
         }
         let il = 1.0 / k.nlen;
+        // Membrane geometric part `(N_xx S_xᵀS_x + N_yy S_yᵀS_y + N_xy (S_xᵀS_y + S_yᵀS_x)) ⊗ I3`
+        // and, exact only, the bending term `(S_x S_yᵀ - S_y S_xᵀ) ⊗ skew(ũ)ᵀ`, summed over the
+        // Gauss points on the 12 x 12 slot pairs.
+        let minus_ut = if exact { -ut } else { Vector3::zeros() };
         for a in 0..N_SHAPE {
-            for b in a..N_SHAPE {
-                let mut blk = Matrix3::zeros();
-                for i in 0..3 {
-                    blk += bm[a][i] * cbm[b][i].transpose() + bb[a][i] * cbb[b][i].transpose();
+            let (sxa, sya) = (s.sx[a], s.sy[a]);
+            for b in 0..N_SHAPE {
+                let (sxb, syb) = (s.sx[b], s.sy[b]);
+                shape_geo[a][b] += geo_coef
+                    * (nres[0] * sxa * sxb
+                        + nres[1] * sya * syb
+                        + nres[2] * (sxa * syb + sya * sxb));
+                shape_skew[a][b] += minus_ut * (geo_coef * (sxa * syb - sya * sxb));
+            }
+        }
+        PAIRS.with_borrow_mut(|pairs| {
+            // The tangent as Σ l rᵀ over 36-vectors (`v[3 a + c]`: slot a, component c).
+            // Material parts: B_mᵀ C B_m + B_bᵀ D B_b, row i of B against row i of C B.
+            for i in 0..3 {
+                pairs.push(|l, r| {
+                    fill_slots(l, |a| bm[a][i]);
+                    fill_slots(r, |a| {
+                        bm[a][0] * cme[i][0] + bm[a][1] * cme[i][1] + bm[a][2] * cme[i][2]
+                    });
+                });
+                pairs.push(|l, r| {
+                    fill_slots(l, |a| bb[a][i]);
+                    fill_slots(r, |a| {
+                        (bb[a][0] * cb[i][0] + bb[a][1] * cb[i][1] + bb[a][2] * cb[i][2]) * mat_coef
+                    });
+                });
+            }
+            if exact {
+                // (gmat[b] st[a] + gmat[a]ᵀ st[b]) / |n| - gmat[a]ᵀ gmat[b] phi / |n|²: rows
+                // `st ⊗ e_q` against row q of gmat, and row q of gmat against the rest.
+                for q in 0..3 {
+                    pairs.push(|l, r| {
+                        fill_slots(l, unit_times(q, &st));
+                        fill_slots(r, |a| gmat[a].row(q).transpose() * (il * geo_coef));
+                    });
+                    pairs.push(|l, r| {
+                        fill_slots(l, |a| gmat[a].row(q).transpose());
+                        fill_slots(r, |a| {
+                            let mut v = gmat[a].row(q).transpose() * (-phi * il * il * geo_coef);
+                            v[q] += st[a] * il * geo_coef;
+                            v
+                        });
+                    });
                 }
-                let sxa = s.sx[a];
-                let sya = s.sy[a];
-                let sxb = s.sx[b];
-                let syb = s.sy[b];
-                let geo_m =
-                    nres[0] * sxa * sxb + nres[1] * sya * syb + nres[2] * (sxa * syb + sya * sxb);
-                let mut hb = if exact {
-                    (gmat[b] * st[a] + gmat[a].transpose() * st[b]) * il
-                        - (an[a] * au[b].transpose() + au[a] * an[b].transpose()) * il
-                        - gmat[a].transpose() * gmat[b] * (phi * il * il)
-                        + skew_ut_t * (sxa * syb - sya * sxb)
-                } else {
-                    Matrix3::zeros()
-                };
-                for d in 0..3 {
-                    hb[(d, d)] += geo_m;
-                }
-                blk += hb * geo_coef;
+                // -(an[a] au[b]ᵀ + au[a] an[b]ᵀ) / |n|.
+                pairs.push(|l, r| {
+                    fill_slots(l, |a| an[a]);
+                    fill_slots(r, |a| au[a] * (-il * geo_coef));
+                });
+                pairs.push(|l, r| {
+                    fill_slots(l, |a| au[a]);
+                    fill_slots(r, |a| an[a] * (-il * geo_coef));
+                });
+            }
+        });
+    }
+    if let Some((kmat, _)) = tangent {
+        PAIRS.with_borrow_mut(|pairs| pairs.add_into(kmat));
+        for a in 0..N_SHAPE {
+            for b in 0..N_SHAPE {
+                // skew(ũ)ᵀ = skew(-ũ).
+                let blk = skew(&shape_skew[a][b]) + Matrix3::identity() * shape_geo[a][b];
                 for r in 0..3 {
                     for c in 0..3 {
                         kmat[3 * a + r][3 * b + c] += blk[(r, c)];
-                        if b != a {
-                            kmat[3 * b + c][3 * a + r] += blk[(r, c)];
-                        }
                     }
                 }
             }

@@ -62,5 +62,6 @@ pub mod newton;
 pub mod shape;
 pub mod statics;
 pub mod system;
+pub mod tangent_product;
 
 pub use error::AncfError;

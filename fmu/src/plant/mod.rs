@@ -1063,6 +1063,16 @@ impl Plant {
                 }
             }
             last_dx = h * inf_norm(&delta);
+            if trace {
+                let (j, d) = delta.iter().enumerate().fold((0, 0.0f64), |m, (i, d)| {
+                    if d.abs() > m.1 {
+                        (i, d.abs())
+                    } else {
+                        m
+                    }
+                });
+                eprintln!("  increment max {d:.3e} at {j} (fresh {refactor})");
+            }
             base = Some(NewtonBase {
                 u: base_u,
                 delta,

@@ -1,0 +1,148 @@
+//! The element tangent as one dense matrix product.
+//!
+//! Most parts of the plate element's tangent at a Gauss point are sums of outer products of
+//! 36-vectors over the element's DOFs (`design/net-physics.md` §1; the terms are listed in
+//! [`super::element`]): the material parts `B_mᵀ C B_m` and `B_bᵀ D B_b` are three outer
+//! products each, the exact bending geometric part eight more. Writing them as `Σ_k l_k r_kᵀ`
+//! and stacking the pairs of all the element's Gauss points as the columns of two `36 x k`
+//! matrices `L` and `R` (`k` up to `9 x 14 = 126`), they are the one product `L Rᵀ`, done by
+//! faer's small-matrix kernels (SIMD). The parts of the form `A ⊗ I3` (membrane geometric) and
+//! `A ⊗ skew(v)` stay on the 12 x 12 slot pairs ([`super::element`]). This replaces a loop of
+//! 3 x 3 blocks over the 78 slot pairs per Gauss point: `cargo bench -p netpocket --bench net`
+//! measured the force and exact tangent of one element at 46.9 us with that loop and 39.7 us
+//! this way, and the 2 m escape bench 210.9 s and 179.8 s (same 2-core machine, same session).
+//!
+//! The product is symmetrised (`(P + Pᵀ)/2`) before it is added: the tangent is symmetric in
+//! exact arithmetic, and the plant's linear solver chooses Cholesky on a matrix symmetric to
+//! roundoff.
+
+use super::element::ElementMatrix;
+use super::shape::{N_DOF, N_GAUSS};
+use faer::linalg::matmul::matmul;
+use faer::{Accum, MatMut, MatRef, Par};
+
+/// Most outer-product pairs one Gauss point contributes (the exact bending tangent's count).
+pub const PAIRS_PER_GAUSS_POINT: usize = 14;
+
+/// Most pairs of one element.
+const MAX_PAIRS: usize = N_GAUSS * PAIRS_PER_GAUSS_POINT;
+
+/// The outer-product pairs `(l_k, r_k)` of one element's tangent, column `k` of `L` and `R`
+/// (column-major `36 x MAX_PAIRS` buffers; only the first `len` columns are read).
+pub struct TangentPairs {
+    l: Box<[f64]>,
+    r: Box<[f64]>,
+    len: usize,
+}
+
+impl Default for TangentPairs {
+    fn default() -> Self {
+        Self {
+            l: vec![0.0; N_DOF * MAX_PAIRS].into_boxed_slice(),
+            r: vec![0.0; N_DOF * MAX_PAIRS].into_boxed_slice(),
+            len: 0,
+        }
+    }
+}
+
+impl TangentPairs {
+    /// Forgets the pairs (the buffers are kept).
+    pub fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    /// Number of pairs held.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether no pair is held.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// A new pair, both vectors to be written in full by `fill(l, r)` (they hold the values
+    /// of an earlier use). Panics past `9 x PAIRS_PER_GAUSS_POINT` pairs.
+    pub fn push(&mut self, fill: impl FnOnce(&mut [f64], &mut [f64])) {
+        assert!(self.len < MAX_PAIRS, "more than {MAX_PAIRS} tangent pairs");
+        let at = self.len * N_DOF..(self.len + 1) * N_DOF;
+        fill(&mut self.l[at.clone()], &mut self.r[at]);
+        self.len += 1;
+    }
+
+    /// Adds `(P + Pᵀ)/2` with `P = Σ_k l_k r_kᵀ` into `k_mat` (row-major) and forgets the pairs.
+    pub fn add_into(&mut self, k_mat: &mut ElementMatrix) {
+        if self.len == 0 {
+            return;
+        }
+        let n = self.len;
+        let l = MatRef::from_column_major_slice(&self.l[..N_DOF * n], N_DOF, n);
+        let r = MatRef::from_column_major_slice(&self.r[..N_DOF * n], N_DOF, n);
+        let mut p = [0.0; N_DOF * N_DOF];
+        matmul(
+            MatMut::from_column_major_slice_mut(&mut p, N_DOF, N_DOF),
+            Accum::Replace,
+            l,
+            r.transpose(),
+            1.0,
+            Par::Seq,
+        );
+        for (i, row) in k_mat.iter_mut().enumerate() {
+            for (j, k) in row.iter_mut().enumerate() {
+                // p is column-major: P(i, j) = p[i + 36 j].
+                *k += 0.5 * (p[i + N_DOF * j] + p[j + N_DOF * i]);
+            }
+        }
+        self.len = 0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A deterministic pseudo-random value in [-1, 1).
+    fn wobble(i: usize) -> f64 {
+        ((i as f64 * 12.9898).sin() * 43758.5453).fract()
+    }
+
+    #[test]
+    fn product_is_the_symmetrised_sum_of_the_outer_products() {
+        let mut pairs = TangentPairs::default();
+        let count = 37;
+        for k in 0..count {
+            pairs.push(|l, r| {
+                for i in 0..N_DOF {
+                    l[i] = wobble(1000 * k + i);
+                    r[i] = wobble(1000 * k + 500 + i);
+                }
+            });
+        }
+        assert_eq!(pairs.len(), count);
+        let mut k_mat: ElementMatrix = [[1.0; N_DOF]; N_DOF];
+        pairs.add_into(&mut k_mat);
+        assert!(pairs.is_empty());
+        let mut worst = 0.0f64;
+        for i in 0..N_DOF {
+            for j in 0..N_DOF {
+                let mut p = 0.0;
+                for k in 0..count {
+                    p += 0.5
+                        * (wobble(1000 * k + i) * wobble(1000 * k + 500 + j)
+                            + wobble(1000 * k + j) * wobble(1000 * k + 500 + i));
+                }
+                worst = worst.max((k_mat[i][j] - 1.0 - p).abs());
+                assert_eq!(k_mat[i][j], k_mat[j][i], "not symmetric at ({i}, {j})");
+            }
+        }
+        assert!(worst < 1e-13, "worst entry error {worst:e}");
+    }
+
+    #[test]
+    fn no_pairs_leave_the_matrix_unchanged() {
+        let mut pairs = TangentPairs::default();
+        let mut k_mat: ElementMatrix = [[2.5; N_DOF]; N_DOF];
+        pairs.add_into(&mut k_mat);
+        assert!(k_mat.iter().flatten().all(|&v| v == 2.5));
+    }
+}
