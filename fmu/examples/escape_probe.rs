@@ -1,6 +1,6 @@
 //! Diagnostic: the escape scenario with the PD loop of tests/plant_escape.rs; saves the plant
 //! state at T_SAVE to STATE_FILE, or (LOAD=1) resumes from it, in communication steps of DT
-//! (s, 0.05) up to T_END. Parameters: ES, NB, SHEAR, SB, CF, VS, MU, RE, RI, NT, DXT
+//! (s, 0.05) up to T_END. Parameters: ES, NB, SHEAR, SB, CF, VS, MU, KC (contact.stiffness), EXP (contact.exponent), RE, RI, NT, DXT
 //! (newton_dx_tol), MI, AD (anderson_depth), H, TH (threads). T_STOP: after loading, one `step_to(T_STOP)` (the start
 //! of a failing internal step) and the state there. At the end (CMP_H overrides the step they
 //! use): FD=1 checks the Newton matrix's columns against finite differences, NEWTON_CMP=1 runs
@@ -41,6 +41,8 @@ fn main() {
     set(&mut p.contact.stick_speed, "VS");
     set(&mut p.contact.restitution, "RE");
     set(&mut p.contact.friction, "MU");
+    set(&mut p.contact.stiffness, "KC");
+    set(&mut p.contact.exponent, "EXP");
     set(&mut p.solver.rho_inf, "RI");
     set(&mut p.solver.newton_tol, "NT");
     set(&mut p.solver.newton_dx_tol, "DXT");

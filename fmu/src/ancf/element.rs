@@ -265,7 +265,7 @@ pub fn internal_force_with(
     )
 }
 
-/// As [`internal_force`] without the strain energy, for one concrete material (no dynamic
+/// As [`internal_force_with`] without the strain energy, for one concrete material (no dynamic
 /// dispatch, and the energy's transcendental functions are not evaluated): the Newton loop's
 /// element kernel.
 #[allow(clippy::too_many_arguments)]
@@ -278,18 +278,10 @@ pub fn element_force<M: PlateMaterial>(
     beta: f64,
     force: &mut ElementVector,
     tangent: Option<(&mut ElementMatrix, TangentRequest)>,
+    bending: BendingTangent,
 ) {
     forces_and_energy(
-        table,
-        reference,
-        material,
-        e,
-        e_dot,
-        beta,
-        force,
-        tangent,
-        BendingTangent::Exact,
-        false,
+        table, reference, material, e, e_dot, beta, force, tangent, bending, false,
     );
 }
 

@@ -10,7 +10,9 @@
 //! `A ⊗ skew(v)` stay on the 12 x 12 slot pairs ([`super::element`]). This replaces a loop of
 //! 3 x 3 blocks over the 78 slot pairs per Gauss point: `cargo bench -p netpocket --bench net`
 //! measured the force and exact tangent of one element at 46.9 us with that loop and 39.7 us
-//! this way, and the 2 m escape bench 210.9 s and 179.8 s (same 2-core machine, same session).
+//! this way; the 2 m escape scenario's 8.0-8.5 s window (`examples/escape_probe.rs`, one
+//! thread, CPU time, mean of 3 alternating runs on a 2-core machine) 10.04 s and 9.63 s with the
+//! exact tangent, 8.95 s and 8.56 s with the Gauss-Newton bending tangent the plant uses.
 //!
 //! The product is symmetrised (`(P + Pᵀ)/2`) before it is added: the tangent is symmetric in
 //! exact arithmetic, and the plant's linear solver chooses Cholesky on a matrix symmetric to

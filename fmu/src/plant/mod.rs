@@ -41,7 +41,7 @@ use std::sync::Arc;
 use nalgebra::{Matrix3, SMatrix, Vector3};
 
 use crate::ancf::element::{
-    element_force, strain_energy, ElementMatrix, ElementVector, TangentRequest,
+    element_force, strain_energy, BendingTangent, ElementMatrix, ElementVector, TangentRequest,
 };
 use crate::ancf::material::{NetPlate, PlateMaterial};
 use crate::ancf::mesh::{Mesh, MeshElement, PocketGeometry};
@@ -284,6 +284,19 @@ struct NewtonBase {
 /// all slower on the escape scenario, with and without Anderson mixing; a fixed figure keeps the
 /// solver's decisions deterministic, so a restored FMU state resumes bit-identically).
 pub const FACTOR_COST_EVALS: f64 = 40.0;
+
+/// The bending part of the element tangent in the Newton matrix: Gauss-Newton (`B_bᵀ D B_b`,
+/// the curvature's second derivatives times the tiny bending moments dropped; within 1e-6 of
+/// the exact tangent for the net, `ancf::element` tests). The residual is exact either way, so
+/// only the Newton path changes. On the 2 m escape scenario's 8.0-8.5 s window (one thread, CPU
+/// time, mean of 3 alternating runs, 2-core machine): 8.56 s against 9.63 s with the exact
+/// tangent, 1,887 iterations and 374 factorisations against 1,877 and 377; the 2 m escape bench
+/// 164.0 s and 177.8 s in two runs of the same path (56,613 iterations, 10,097 factorisations)
+/// against 179.8 s (54,657, 9,298) with the exact tangent: that machine's wall times scatter by
+/// 10 %. The main job, `tools/capture`, completes with it (an older solver had discarded a step
+/// at 7.05 s with it that the exact tangent passed; not seen since the collapse floor and the
+/// Anderson mixing).
+pub const NEWTON_BENDING_TANGENT: BendingTangent = BendingTangent::GaussNewton;
 
 /// Smallest backtracking fraction of a full-Newton step.
 const ALPHA_MIN: f64 = 1.0 / 32.0;
@@ -1726,10 +1739,7 @@ impl NetElements<'_> {
     }
 
     /// The elements `els`: internal force (elastic and Kelvin-Voigt) and, with `maps`, the
-    /// matrix values with the exact tangent. (The Gauss-Newton bending tangent,
-    /// [`crate::ancf::element::BendingTangent::GaussNewton`], saved about
-    /// 10 % over the escape scenario's 8.0-8.5 s with the same iteration count, but the main
-    /// job, `tools/capture`, then discarded a step at 7.05 s that the exact tangent passes.)
+    /// matrix values with the tangent of [`NEWTON_BENDING_TANGENT`].
     fn run(
         &self,
         els: std::ops::Range<usize>,
@@ -1762,6 +1772,7 @@ impl NetElements<'_> {
                 self.beta,
                 &mut f,
                 maps.is_some().then_some((&mut *k, self.req)),
+                NEWTON_BENDING_TANGENT,
             );
             if let Some(maps) = maps {
                 for (a, b, ma, mb) in slot_pairs(maps, me) {
