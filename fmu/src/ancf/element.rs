@@ -120,6 +120,14 @@ fn comb(w: &[f64; N_SHAPE], e: &ElementCoords) -> Vector3<f64> {
     v3(&r)
 }
 
+/// The element tangent's parts that live on the 12 x 12 slot pairs `(a, b)`, summed over the
+/// Gauss points: `geo[a][b] I3` (membrane geometric part) and `skew(skew[a][b])` (the exact
+/// bending tangent's `(S_x S_yᵀ - S_y S_xᵀ) ⊗ skew(ũ)ᵀ`).
+struct SlotPairParts {
+    geo: [[f64; N_SHAPE]; N_SHAPE],
+    skew: [[Vector3<f64>; N_SHAPE]; N_SHAPE],
+}
+
 /// Writes `of(a)` into slot `a` of the 36-vector `v` (`v[3 a + c]`), for every slot.
 fn fill_slots(v: &mut [f64], of: impl Fn(usize) -> Vector3<f64>) {
     for a in 0..N_SHAPE {
@@ -302,9 +310,12 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
     with_energy: bool,
 ) -> f64 {
     let mut energy = 0.0;
-    // The tangent's parts of the form `A ⊗ I3` and `A_ab ⊗ skew(v_ab)` (slot pairs a, b).
-    let mut shape_geo = [[0.0; N_SHAPE]; N_SHAPE];
-    let mut shape_skew = [[Vector3::zeros(); N_SHAPE]; N_SHAPE];
+    // The tangent's parts of the form `A ⊗ I3` and `A_ab ⊗ skew(v_ab)` (slot pairs a, b), set
+    // up only when a tangent is asked for (the residual-only call stays as lean as it was).
+    let mut slot_parts = tangent.as_ref().map(|_| SlotPairParts {
+        geo: [[0.0; N_SHAPE]; N_SHAPE],
+        skew: [[Vector3::zeros(); N_SHAPE]; N_SHAPE],
+    });
     for g in 0..N_GAUSS {
         let s = &table.gauss[g];
         let w = table.gauss_area[g];
@@ -414,16 +425,24 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
         // Membrane geometric part `(N_xx S_xᵀS_x + N_yy S_yᵀS_y + N_xy (S_xᵀS_y + S_yᵀS_x)) ⊗ I3`
         // and, exact only, the bending term `(S_x S_yᵀ - S_y S_xᵀ) ⊗ skew(ũ)ᵀ`, summed over the
         // Gauss points on the 12 x 12 slot pairs.
-        let minus_ut = if exact { -ut } else { Vector3::zeros() };
+        let parts = slot_parts.as_mut().expect("set up with the tangent");
         for a in 0..N_SHAPE {
             let (sxa, sya) = (s.sx[a], s.sy[a]);
             for b in 0..N_SHAPE {
                 let (sxb, syb) = (s.sx[b], s.sy[b]);
-                shape_geo[a][b] += geo_coef
+                parts.geo[a][b] += geo_coef
                     * (nres[0] * sxa * sxb
                         + nres[1] * sya * syb
                         + nres[2] * (sxa * syb + sya * sxb));
-                shape_skew[a][b] += minus_ut * (geo_coef * (sxa * syb - sya * sxb));
+            }
+        }
+        if exact {
+            for a in 0..N_SHAPE {
+                let (sxa, sya) = (s.sx[a], s.sy[a]);
+                for b in 0..N_SHAPE {
+                    let (sxb, syb) = (s.sx[b], s.sy[b]);
+                    parts.skew[a][b] -= ut * (geo_coef * (sxa * syb - sya * sxb));
+                }
             }
         }
         PAIRS.with_borrow_mut(|pairs| {
@@ -472,12 +491,12 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
             }
         });
     }
-    if let Some((kmat, _)) = tangent {
+    if let (Some((kmat, _)), Some(parts)) = (tangent, slot_parts) {
         PAIRS.with_borrow_mut(|pairs| pairs.add_into(kmat));
         for a in 0..N_SHAPE {
             for b in 0..N_SHAPE {
                 // skew(ũ)ᵀ = skew(-ũ).
-                let blk = skew(&shape_skew[a][b]) + Matrix3::identity() * shape_geo[a][b];
+                let blk = skew(&parts.skew[a][b]) + Matrix3::identity() * parts.geo[a][b];
                 for r in 0..3 {
                     for c in 0..3 {
                         kmat[3 * a + r][3 * b + c] += blk[(r, c)];
