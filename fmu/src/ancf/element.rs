@@ -316,6 +316,10 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
         geo: [[0.0; N_SHAPE]; N_SHAPE],
         skew: [[Vector3::zeros(); N_SHAPE]; N_SHAPE],
     });
+    if tangent.is_some() {
+        // Pairs left by a call that did not finish (a panic unwinding through it) are dropped.
+        PAIRS.with_borrow_mut(TangentPairs::clear);
+    }
     for g in 0..N_GAUSS {
         let s = &table.gauss[g];
         let w = table.gauss_area[g];
@@ -425,23 +429,25 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
         // Membrane geometric part `(N_xx S_xᵀS_x + N_yy S_yᵀS_y + N_xy (S_xᵀS_y + S_yᵀS_x)) ⊗ I3`
         // and, exact only, the bending term `(S_x S_yᵀ - S_y S_xᵀ) ⊗ skew(ũ)ᵀ`, summed over the
         // Gauss points on the 12 x 12 slot pairs.
+        // Pairs a <= b, mirrored, so that the sums are symmetric (geo) and antisymmetric (skew)
+        // to the last bit.
         let parts = slot_parts.as_mut().expect("set up with the tangent");
         for a in 0..N_SHAPE {
             let (sxa, sya) = (s.sx[a], s.sy[a]);
-            for b in 0..N_SHAPE {
+            for b in a..N_SHAPE {
                 let (sxb, syb) = (s.sx[b], s.sy[b]);
-                parts.geo[a][b] += geo_coef
+                let geo = geo_coef
                     * (nres[0] * sxa * sxb
                         + nres[1] * sya * syb
                         + nres[2] * (sxa * syb + sya * sxb));
-            }
-        }
-        if exact {
-            for a in 0..N_SHAPE {
-                let (sxa, sya) = (s.sx[a], s.sy[a]);
-                for b in 0..N_SHAPE {
-                    let (sxb, syb) = (s.sx[b], s.sy[b]);
-                    parts.skew[a][b] -= ut * (geo_coef * (sxa * syb - sya * sxb));
+                parts.geo[a][b] += geo;
+                if b != a {
+                    parts.geo[b][a] += geo;
+                }
+                if exact {
+                    let v = ut * (geo_coef * (sxa * syb - sya * sxb));
+                    parts.skew[a][b] -= v;
+                    parts.skew[b][a] += v;
                 }
             }
         }
@@ -722,6 +728,51 @@ mod tests {
             f.iter().any(|x| *x != 0.0),
             "a collapsed element is strained"
         );
+    }
+
+    #[test]
+    fn tangent_is_symmetric_to_the_last_bit() {
+        // The plant's linear solver takes Cholesky only for a matrix symmetric to roundoff, so
+        // the element tangent (stiffness and damping parts, both bending tangents) must be
+        // exactly symmetric, on a stretched and bent element and on a slack, wrinkled one.
+        let net = NetPlate::kevlar_default();
+        let plate = IsotropicPlate::new(70e9, 0.3, 1e-3, 2700.0).unwrap();
+        let (a, b) = (1.0, 0.8);
+        let t = ElementTable::new(a, b);
+        let e0 = flat_coords(a, b);
+        let r = ElementReference::new(&t, &e0).unwrap();
+        let req = TangentRequest {
+            stiffness: 0.7,
+            damping: 0.3,
+        };
+        let materials: [&dyn PlateMaterial; 2] = [&net, &plate];
+        for m in materials {
+            for (amp, stretch) in [(2e-3, 1.004), (0.05, 0.99)] {
+                let e = perturbed(&e0, amp, stretch);
+                let ed = wobbly_velocities(0.1, 3);
+                for bending in [BendingTangent::Exact, BendingTangent::GaussNewton] {
+                    let mut f = [0.0; N_DOF];
+                    let mut k = [[0.0; N_DOF]; N_DOF];
+                    internal_force_with(
+                        &t,
+                        &r,
+                        m,
+                        &e,
+                        Some(&ed),
+                        1e-3,
+                        &mut f,
+                        Some((&mut k, req)),
+                        bending,
+                    );
+                    assert!(k.iter().flatten().any(|&v| v != 0.0));
+                    for i in 0..N_DOF {
+                        for j in 0..i {
+                            assert_eq!(k[i][j], k[j][i], "({i}, {j}), {bending:?}, {m:?}");
+                        }
+                    }
+                }
+            }
+        }
     }
 
     #[test]
