@@ -391,7 +391,7 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
             }
         }
 
-        let Some((_, req)) = tangent.as_ref() else {
+        let (Some((_, req)), Some(parts)) = (tangent.as_ref(), slot_parts.as_mut()) else {
             continue;
         };
         let mat_coef = w * (req.stiffness + req.damping * beta);
@@ -431,7 +431,6 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
         // Gauss points on the 12 x 12 slot pairs.
         // Pairs a <= b, mirrored, so that the sums are symmetric (geo) and antisymmetric (skew)
         // to the last bit.
-        let parts = slot_parts.as_mut().expect("set up with the tangent");
         for a in 0..N_SHAPE {
             let (sxa, sya) = (s.sx[a], s.sy[a]);
             for b in a..N_SHAPE {

@@ -939,20 +939,7 @@ impl Plant {
             let tol = (rtol * ev.scale).max(floor);
             last = (inf, tol);
             if trace {
-                let arg = ev
-                    .residual
-                    .iter()
-                    .enumerate()
-                    .fold(
-                        (0, 0.0f64),
-                        |m, (i, r)| {
-                            if r.abs() > m.1 {
-                                (i, r.abs())
-                            } else {
-                                m
-                            }
-                        },
-                    );
+                let arg = largest_entry(&ev.residual);
                 eprintln!(
                     "t {:.4} h {h:.2e} it {iter} |r| {inf:.3e} at {} of {n} tol {tol:.2e} dp {defect:.2e} dx {last_dx:.2e} eval {:?} pts {} pen {:.2e}",
                     s0.t,
@@ -1077,13 +1064,7 @@ impl Plant {
             }
             last_dx = h * inf_norm(&delta);
             if trace {
-                let (j, d) = delta.iter().enumerate().fold((0, 0.0f64), |m, (i, d)| {
-                    if d.abs() > m.1 {
-                        (i, d.abs())
-                    } else {
-                        m
-                    }
-                });
+                let (j, d) = largest_entry(&delta);
                 eprintln!("  increment max {d:.3e} at {j} (fresh {refactor})");
             }
             base = Some(NewtonBase {
@@ -1641,6 +1622,21 @@ fn read_dynamic(r: &mut StateReader, dofs: usize, points: usize) -> Result<Plant
 pub const STATE_VERSION: u64 = 2;
 
 /// Largest absolute entry; infinite if any entry is not finite (f64::max would drop a NaN).
+/// The index and magnitude of the entry of `v` largest in magnitude (the first of equals;
+/// `(0, 0)` for an empty or all-zero `v`), for the solver's trace.
+fn largest_entry(v: &[f64]) -> (usize, f64) {
+    v.iter().enumerate().fold(
+        (0, 0.0f64),
+        |m, (i, x)| {
+            if x.abs() > m.1 {
+                (i, x.abs())
+            } else {
+                m
+            }
+        },
+    )
+}
+
 fn inf_norm(v: &[f64]) -> f64 {
     v.iter().fold(0.0f64, |m, r| {
         if r.is_finite() {
