@@ -24,6 +24,7 @@ from netpocket_sim.sweep import (  # noqa: E402
     SweepDefinition,
     _tasks,
     grid,
+    load_sweep,
     run_sweep,
     runs_from_list,
     write_csv,
@@ -68,6 +69,24 @@ def test_grid_expands_vectors_and_the_product():
     assert runs[3].plant == {"a": 2, "v[1]": 1.0, "v[2]": 2.0} and runs[3].controller == {"k": 6}
     with pytest.raises(ValueError, match="grid: plant.a needs a non-empty list"):
         grid(plant={"a": []})
+
+
+def test_roundoff_ensemble_file_perturbs_only_the_target_speed_below_1e_8():
+    """tools/sweeps/escape_roundoff.toml: three runs of the escape scenario that differ only in
+    the target's initial speed, by at most 2e-9 of it (a roundoff-level ensemble)."""
+    path = pathlib.Path(__file__).resolve().parents[1] / "tools" / "sweeps" / "escape_roundoff.toml"
+    defn = load_sweep(path, load_scenario("escape"))
+    assert len(defn.runs) == 3
+    scenario = load_scenario("escape").plant
+    base = [scenario[f"target.v0[{i}]"] for i in (1, 2, 3)]
+    speeds = []
+    for run in defn.runs:
+        assert set(run.plant) == {"target.v0[1]", "target.v0[2]", "target.v0[3]"} and not run.controller
+        v = [run.plant[f"target.v0[{i}]"] for i in (1, 2, 3)]
+        assert v[0] == base[0] and v[2] == base[2]
+        speeds.append(v[1])
+    rel = [abs(s / base[1] - 1.0) for s in speeds]
+    assert rel[0] == 0.0 and 0.0 < rel[1] < rel[2] <= 2.0000001e-9
 
 
 def test_serial_sweep_metrics_scale_with_the_tilt(serial):

@@ -23,7 +23,9 @@ ensure_venv() {
     export PYTHONPATH="$ROOT/tools${PYTHONPATH:+:$PYTHONPATH}"
 }
 
+# Builds (cargo build --release) and packs both FMUs into dist/; extra arguments go to the packer
+# (`--skip-build`: pack what target/release holds).
 pack_fmus() {
     echo "== building and packing the FMUs into dist/"
-    (cd "$ROOT" && cargo run --quiet --release -p netpocket-tools --bin pack -- --out "$ROOT/dist")
+    (cd "$ROOT" && cargo run --quiet --release -p netpocket-tools --bin pack -- --out "$ROOT/dist" "$@")
 }
