@@ -75,10 +75,10 @@ def test_roundoff_ensemble_file_perturbs_only_the_target_speed_below_1e_8():
     """tools/sweeps/escape_roundoff.toml: three runs of the escape scenario that differ only in
     the target's initial speed, by at most 2e-9 of it (a roundoff-level ensemble)."""
     path = pathlib.Path(__file__).resolve().parents[1] / "tools" / "sweeps" / "escape_roundoff.toml"
-    defn = load_sweep(path, load_scenario("escape"))
+    escape = load_scenario("escape")
+    defn = load_sweep(path, escape)
     assert len(defn.runs) == 3
-    scenario = load_scenario("escape").plant
-    base = [scenario[f"target.v0[{i}]"] for i in (1, 2, 3)]
+    base = [escape.plant[f"target.v0[{i}]"] for i in (1, 2, 3)]
     speeds = []
     for run in defn.runs:
         assert set(run.plant) == {"target.v0[1]", "target.v0[2]", "target.v0[3]"} and not run.controller

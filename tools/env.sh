@@ -26,6 +26,6 @@ ensure_venv() {
 # Builds (cargo build --release) and packs both FMUs into dist/; extra arguments go to the packer
 # (`--skip-build`: pack what target/release holds).
 pack_fmus() {
-    echo "== building and packing the FMUs into dist/"
+    echo "== packing the FMUs into dist/ (cargo build --release first, unless --skip-build)"
     (cd "$ROOT" && cargo run --quiet --release -p netpocket-tools --bin pack -- --out "$ROOT/dist" "$@")
 }

@@ -1621,7 +1621,6 @@ fn read_dynamic(r: &mut StateReader, dofs: usize, points: usize) -> Result<Plant
 /// Version of the byte layout of [`Plant::write_state`].
 pub const STATE_VERSION: u64 = 2;
 
-/// Largest absolute entry; infinite if any entry is not finite (f64::max would drop a NaN).
 /// The index and magnitude of the entry of `v` largest in magnitude (the first of equals;
 /// `(0, 0)` for an empty or all-zero `v`), for the solver's trace.
 fn largest_entry(v: &[f64]) -> (usize, f64) {
@@ -1637,6 +1636,7 @@ fn largest_entry(v: &[f64]) -> (usize, f64) {
     )
 }
 
+/// Largest absolute entry; infinite if any entry is not finite (f64::max would drop a NaN).
 fn inf_norm(v: &[f64]) -> f64 {
     v.iter().fold(0.0f64, |m, r| {
         if r.is_finite() {
