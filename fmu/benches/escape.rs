@@ -7,6 +7,10 @@
 //! `NETPOCKET_BENCH_REPEAT` (default 1) runs each mesh that many times and prints the minimum
 //! and median of the wall and CPU times.
 //!
+//! Each run also prints a table of its three segments (free flight of the net before the first
+//! contact, capture in contact up to the tow's start, tow): simulated, wall and CPU time, wall
+//! time per simulated second, and the Newton iterations and factorisations per internal step.
+//!
 //! Why CPU time and repeats: on the project's shared 2-core machine the wall time of one and
 //! the same run (same iterations, same factorisations, bit-identical trajectory) scatters by
 //! more than 10 % from run to run and by up to 2x from day to day. The Newton iteration and
@@ -16,11 +20,48 @@
 use std::time::Instant;
 
 use netpocket::capture::params::{NetParams, PlantParams};
-use netpocket::plant::Plant;
+use netpocket::capture::sequence::Phase;
+use netpocket::plant::{Plant, SolverStats};
 
 #[path = "../tests/common/pd_loop.rs"]
 mod pd_loop;
 use pd_loop::pd;
+
+/// The run's segments in the bench's table: the net's free flight before the first contact,
+/// the capture with the target in contact (up to the tow's start) and the tow.
+const SEGMENT_NAMES: [&str; 3] = [
+    "free flight (before contact)",
+    "capture (in contact)",
+    "tow",
+];
+
+/// Time and solver work spent in one segment of the run.
+#[derive(Clone, Copy, Default)]
+struct Segment {
+    /// Simulated time (s).
+    sim: f64,
+    /// Wall time (s).
+    wall: f64,
+    /// CPU time, all threads (s).
+    cpu: f64,
+    /// Internal steps, Newton iterations and factorisations.
+    steps: u64,
+    newton: u64,
+    lu: u64,
+}
+
+impl Segment {
+    /// Adds one communication step that took `wall` and `cpu` seconds to advance `sim` seconds,
+    /// with the solver statistics before (`s0`) and after (`s1`) it.
+    fn add(&mut self, sim: f64, wall: f64, cpu: f64, s0: &SolverStats, s1: &SolverStats) {
+        self.sim += sim;
+        self.wall += wall;
+        self.cpu += cpu;
+        self.steps += s1.steps - s0.steps;
+        self.newton += s1.newton_iterations - s0.newton_iterations;
+        self.lu += s1.factorisations - s0.factorisations;
+    }
+}
 
 /// User + system CPU time of this process so far (s), all threads (getrusage).
 fn cpu_seconds() -> f64 {
@@ -83,10 +124,28 @@ fn main() {
             let cpu0 = cpu_seconds();
             let n = (t_end / dt) as usize;
             let mut failed = None;
+            let mut segments = [Segment::default(); 3];
+            let mut touched = false;
             for k in 1..=n {
                 let (f, tq) = pd(&plant);
                 plant.set_inputs(f, tq).expect("finite PD inputs");
-                if let Err(e) = plant.step_to(k as f64 * dt) {
+                let (t0, w0, c0) = (plant.time(), clock.elapsed().as_secs_f64(), cpu_seconds());
+                let s0 = plant.stats().clone();
+                let result = plant.step_to(k as f64 * dt);
+                touched |= plant.outputs().contact.points > 0;
+                let seg = match (touched, plant.phase()) {
+                    (_, Phase::Tow) => 2,
+                    (true, Phase::Capture) => 1,
+                    (false, Phase::Capture) => 0,
+                };
+                segments[seg].add(
+                    plant.time() - t0,
+                    clock.elapsed().as_secs_f64() - w0,
+                    cpu_seconds() - c0,
+                    &s0,
+                    plant.stats(),
+                );
+                if let Err(e) = result {
                     failed = Some(e.to_string());
                     break;
                 }
@@ -112,6 +171,21 @@ fn main() {
                 st.retries,
                 failed.map(|e| format!(", STOPPED at {:.2} s: {e}", plant.time())).unwrap_or_default()
             );
+            println!("  segment                         sim s   wall s   CPU s  wall/sim   steps  newton/step  LU/step");
+            for (name, g) in SEGMENT_NAMES.iter().zip(&segments) {
+                if g.steps > 0 {
+                    println!(
+                        "  {name:<30} {:>6.2} {:>8.1} {:>7.1} {:>9.2} {:>7} {:>12.2} {:>8.2}",
+                        g.sim,
+                        g.wall,
+                        g.cpu,
+                        g.wall / g.sim,
+                        g.steps,
+                        g.newton as f64 / g.steps as f64,
+                        g.lu as f64 / g.steps as f64,
+                    );
+                }
+            }
         }
         if walls.len() > 1 {
             let ((w_min, w_med), (c_min, c_med)) = (min_median(&walls), min_median(&cpus));
