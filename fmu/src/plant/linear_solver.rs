@@ -8,9 +8,11 @@
 //! by the pattern of `Aᵀ A`, in which one dense row makes every column a neighbour of every other:
 //! faer's LU of the whole 2 m matrix (1,068 unknowns) was a dense LU in disguise. Without the
 //! trailing [`BORDER`] rigid-body unknowns the net-slot block `A11` is a banded-ish FEM matrix.
-//! Measured by `benches/plant_solver.rs` (numeric factorisation with the symbolic analysis
-//! cached; 2-core machine): 2 m mesh 25 ms whole-matrix LU, 2.4 ms bordered; 1 m mesh
-//! (4,740 unknowns) 213 ms and 11 ms; one solve 0.46 ms and 0.06 ms, 2.8 ms and 0.4 ms.
+//! Measured by `benches/plant_solver.rs` (a factorisation with the symbolic analysis cached, on
+//! the Newton matrices at t = 3 s; 2-core machine, 2026-12-17): 2 m mesh (1,068 unknowns)
+//! 96-101 ms whole-matrix LU, 7.2-8.1 ms bordered with the Cholesky of the net block; 1 m mesh
+//! (4,740 unknowns) 705-734 ms and 34.6-35.6 ms; one solve 1.8-1.9 ms and 0.23-0.30 ms,
+//! 7.5-7.7 ms and 1.4-1.8 ms.
 //!
 //! # The scheme (block Gaussian elimination, exact up to roundoff)
 //! With `A = [A11 A12; A21 A22]`, `A22` the `BORDER x BORDER` rigid-body block:
