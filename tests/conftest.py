@@ -25,6 +25,14 @@ PLANT = DIST / "NetPocket.fmu"
 CONTROLLER = DIST / "AttitudeController.fmu"
 
 
+def pytest_configure(config) -> None:
+    config.addinivalue_line(
+        "markers",
+        "long: runs for minutes (the 20 s escape scenario); tools/test runs these in the "
+        "background beside clippy, rustdoc and cargo's tests (`-m long`, then `-m 'not long'`)",
+    )
+
+
 def _require(path: pathlib.Path) -> pathlib.Path:
     if not path.is_file():
         pytest.skip(f"{path} is missing: run tools/pack (tools/test does) first")

@@ -164,6 +164,7 @@ def test_readme_fmpy_example_runs_as_printed(plant_fmu):
         os.chdir(cwd)
 
 
+@pytest.mark.long
 def test_escape_scenario_captures_and_tows_the_target(plant_dir):
     """The paper's escaping target (5 mm/s along -y) on the coarse mesh, 20 s."""
     p = Plant(plant_dir, {**coarse(plant_dir), "target.v0[2]": -0.005})
