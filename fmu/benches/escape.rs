@@ -5,7 +5,11 @@
 //! `NETPOCKET_BENCH_WALL` (s, default 900): a run still going after this wall time stops and
 //! reports how far it got; `NETPOCKET_BENCH_COMPRESSION` overrides `net.compression_fraction`;
 //! `NETPOCKET_BENCH_REPEAT` (default 1) runs each mesh that many times and prints the minimum
-//! and median of the wall and CPU times.
+//! and median of the wall and CPU times. `NETPOCKET_BENCH_ENSEMBLE=m` makes those repeats a
+//! roundoff ensemble instead, from member `m` (1 is the scenario itself): member `k` starts the
+//! target at `(1 + (k-1) 1e-9)` times its speed (as `tools/sweeps/escape_roundoff.toml`), a
+//! change no scenario could specify that still moves the count of hard Newton steps over 20 s
+//! by +-15 %: one run's cost is a sample.
 //!
 //! Each run also prints a table of its three segments (free flight of the net before the first
 //! contact, capture in contact up to the tow's start, tow): simulated, wall and CPU time, wall
@@ -111,9 +115,16 @@ fn main() {
             params.net.compression_fraction = c;
         }
         let repeat = env("NETPOCKET_BENCH_REPEAT").map_or(1, |r| r.max(1.0) as usize);
+        let ensemble = env("NETPOCKET_BENCH_ENSEMBLE").map(|m| m.max(1.0) as usize);
         let (mut walls, mut cpus) = (Vec::new(), Vec::new());
         for run in 1..=repeat {
-            let mut plant = match Plant::new(params.clone()) {
+            let mut run_params = params.clone();
+            if let Some(first) = ensemble {
+                let member = first + run - 1;
+                let shift = 1.0 + (member - 1) as f64 * 1e-9;
+                run_params.target.v0 = run_params.target.v0.map(|v| v * shift);
+            }
+            let mut plant = match Plant::new(run_params) {
                 Ok(p) => p,
                 Err(e) => {
                     println!("mesh {size} m: refused: {e}");
@@ -160,9 +171,10 @@ fn main() {
             cpus.push(cpu);
             let st = plant.stats();
             println!(
-                "escape 20 s, mesh {size} m ({} net DOF, compression fraction {}), run {run} of {repeat}: wall {wall:.1} s, CPU {cpu:.1} s ({} threads), real-time factor {:.3} (sim/wall), steps {}, newton {}, LU {}, retries {}{}",
+                "escape 20 s, mesh {size} m ({} net DOF, compression fraction {}), run {run} of {repeat}{}: wall {wall:.1} s, CPU {cpu:.1} s ({} threads), real-time factor {:.3} (sim/wall), steps {}, newton {}, LU {}, retries {}{}",
                 plant.mesh().dof_count(),
                 plant.params.net.compression_fraction,
+                ensemble.map(|m| format!(" (ensemble member {})", m + run - 1)).unwrap_or_default(),
                 plant.params.solver.threads,
                 plant.time() / wall,
                 st.steps,

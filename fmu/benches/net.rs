@@ -83,11 +83,55 @@ fn main() {
             BendingTangent::GaussNewton,
         ));
     });
+    // What the plant's Newton loop calls: the Kelvin-Voigt damped force (beta = 1e-3 s, some
+    // nodal rates), alone and with the Newton matrix's tangent (bending dropped).
+    let mut ed = e;
+    for (k, slot) in ed.iter_mut().enumerate() {
+        for (c, v) in slot.iter_mut().enumerate() {
+            *v = 1e-2 * ((3 * k + c) as f64 * 0.71).cos();
+        }
+    }
+    let damped_req = TangentRequest {
+        stiffness: 1.0,
+        damping: 0.5,
+    };
+    let tfd = time(1000, || {
+        f = [0.0; 36];
+        black_box(internal_force(
+            t,
+            r,
+            &net_m,
+            black_box(&e),
+            Some(&ed),
+            1e-3,
+            &mut f,
+            None,
+        ));
+    });
+    let tkd = time(200, || {
+        f = [0.0; 36];
+        black_box(internal_force_with(
+            t,
+            r,
+            &net_m,
+            black_box(&e),
+            Some(&ed),
+            1e-3,
+            &mut f,
+            Some((&mut k, damped_req)),
+            BendingTangent::Dropped,
+        ));
+    });
     println!(
         "element internal force: {:.2} us; force + exact tangent: {:.2} us; force + Gauss-Newton bending tangent: {:.2} us",
         tf * 1e6,
         tk * 1e6,
         tg * 1e6
+    );
+    println!(
+        "damped (the plant's calls): force {:.2} us; force + tangent without bending: {:.2} us",
+        tfd * 1e6,
+        tkd * 1e6
     );
 
     for size in [2.0, 1.0, 0.5] {

@@ -7,7 +7,9 @@
 //! - curvature from the reference curvature `k0`, `n̂ = r_x × r_y / |r_x × r_y|`:
 //!   `kappa = [r_xx·n̂, r_yy·n̂, 2 r_xy·n̂] - k0`;
 //! - `U = ∫ W_m(eps) + W_b(kappa) dA` over the material area, `Q = ∂U/∂e`
-//!   `= ∫ B_mᵀ N + B_bᵀ M dA`;
+//!   `= ∫ B_mᵀ N + B_bᵀ M dA`, summed slot by slot from `r_x`, `r_y`, `n̂` and
+//!   `ũ = Σ f_i P r_(i) / |n|` without forming the 3 x 36 rows of `B` (they are built only for
+//!   the tangent): the damped force 5.44 -> 3.51 us an element (`cargo bench --bench net`);
 //! - tangent `K = ∂Q/∂e`: material parts `B_mᵀ (∂N/∂eps) B_m + B_bᵀ (∂M/∂kappa) B_b`, the membrane
 //!   geometric part `(N_xx S_xᵀS_x + N_yy S_yᵀS_y + N_xy (S_xᵀS_y + S_yᵀS_x)) ⊗ I3` and the exact
 //!   bending geometric part `Σ M_i ∂²kappa_i/∂e²` (not the Gauss-Newton shortcut).
@@ -228,6 +230,12 @@ pub enum BendingTangent {
     /// stiffness is 1e-7 of its membrane stiffness, the dropped part is below the Newton
     /// tolerance's reach, and the element tangent is cheaper.
     GaussNewton,
+    /// No bending part at all (membrane only). For the net, `B_bᵀ D B_b` is about 1e-6 of the
+    /// largest stiffness entry of a 1 m element (a test) and a few 1e-6 of a node's mass in the
+    /// Newton matrix (`D11 = E pi d^4 / 64 s` = 0.12 N m against
+    /// `A11` = 1.95e6 N/m; `h² θ² D / a²` about 3e-7 kg against about 0.05 kg at 2 m, 5 ms), so
+    /// a Newton matrix without it converges as with it, and half the outer products go.
+    Dropped,
 }
 
 /// Internal force (elastic plus stiffness-proportional damping, `beta` in s) of one element,
@@ -339,35 +347,29 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
             energy += w * (material.membrane_energy(&eps) + material.bending_energy(&kappa));
         }
 
-        // Membrane B rows per slot: d eps_i / d E_k = bm[k][i] (a 3-vector).
-        let mut bm = [[Vector3::zeros(); 3]; N_SHAPE];
-        // Bending: d kappa_i / d E_k = bb[k][i].
-        let mut bb = [[Vector3::zeros(); 3]; N_SHAPE];
         let p = Matrix3::identity() - k.nhat * k.nhat.transpose();
         let u = [p * k.rxx / k.nlen, p * k.ryy / k.nlen, p * k.rxy / k.nlen];
         let ux = [u[0].cross(&k.rx), u[1].cross(&k.rx), u[2].cross(&k.rx)];
         let uy = [u[0].cross(&k.ry), u[1].cross(&k.ry), u[2].cross(&k.ry)];
-        for a in 0..N_SHAPE {
-            let (sx, sy) = (s.sx[a], s.sy[a]);
-            bm[a][0] = k.rx * sx;
-            bm[a][1] = k.ry * sy;
-            bm[a][2] = k.ry * sx + k.rx * sy;
-            bb[a][0] = k.nhat * s.sxx[a] + ux[0] * sy - uy[0] * sx;
-            bb[a][1] = k.nhat * s.syy[a] + ux[1] * sy - uy[1] * sx;
-            bb[a][2] = (k.nhat * s.sxy[a] + ux[2] * sy - uy[2] * sx) * 2.0;
-        }
         // The strain-rate derivative of the damping resultant's tangent (N/m), `beta D`.
         let mut damping_rate = [[0.0; 3]; 3];
         if let (Some(ed), true) = (e_dot, beta != 0.0) {
-            let mut epsd = [0.0; 3];
+            // Strain and curvature rates `B e_dot` from the rates of the position gradients:
+            // `eps_dot = [r_x·ṙ_x, r_y·ṙ_y, r_y·ṙ_x + r_x·ṙ_y]`,
+            // `kappa_dot_i = ṙ_(i)·n̂ + (u_i × r_x)·ṙ_y - (u_i × r_y)·ṙ_x` (doubled for the twist),
+            // the rows of `B_m` and `B_b` below contracted with `e_dot` slot by slot.
+            let (rxd, ryd) = (comb(&s.sx, ed), comb(&s.sy, ed));
+            let rd = [comb(&s.sxx, ed), comb(&s.syy, ed), comb(&s.sxy, ed)];
+            let epsd = [
+                k.rx.dot(&rxd),
+                k.ry.dot(&ryd),
+                k.ry.dot(&rxd) + k.rx.dot(&ryd),
+            ];
             let mut kapd = [0.0; 3];
-            for a in 0..N_SHAPE {
-                let va = v3(&ed[a]);
-                for i in 0..3 {
-                    epsd[i] += bm[a][i].dot(&va);
-                    kapd[i] += bb[a][i].dot(&va);
-                }
+            for i in 0..3 {
+                kapd[i] = k.nhat.dot(&rd[i]) + ux[i].dot(&ryd) - uy[i].dot(&rxd);
             }
+            kapd[2] *= 2.0;
             if tangent.is_some() {
                 damping_rate = material.membrane_tangent_rate(&eps, &epsd);
             }
@@ -378,13 +380,21 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
                 }
             }
         }
+        // The force `w (B_mᵀ N + B_bᵀ M)` slot by slot without forming B: the membrane rows give
+        // `r_x (N_xx S_x + N_xy S_y) + r_y (N_yy S_y + N_xy S_x)`; the bending rows
+        // `n̂ (M_xx S_xx + M_yy S_yy + 2 M_xy S_xy) + (ũ × r_x) S_y - (ũ × r_y) S_x` with
+        // `ũ = Σ f_i u_i = P c̃ / |n|`, `c̃ = Σ f_i r_(i)`, `f = [M_xx, M_yy, 2 M_xy]`.
+        let f = [mres[0], mres[1], 2.0 * mres[2]];
+        let ct = k.rxx * f[0] + k.ryy * f[1] + k.rxy * f[2];
+        let ut = p * ct / k.nlen;
+        let (utx, uty) = (ut.cross(&k.rx), ut.cross(&k.ry));
         for a in 0..N_SHAPE {
-            let q = (bm[a][0] * nres[0]
-                + bm[a][1] * nres[1]
-                + bm[a][2] * nres[2]
-                + bb[a][0] * mres[0]
-                + bb[a][1] * mres[1]
-                + bb[a][2] * mres[2])
+            let (sx, sy) = (s.sx[a], s.sy[a]);
+            let q = (k.rx * (nres[0] * sx + nres[2] * sy)
+                + k.ry * (nres[1] * sy + nres[2] * sx)
+                + k.nhat * (f[0] * s.sxx[a] + f[1] * s.syy[a] + f[2] * s.sxy[a])
+                + utx * sy
+                - uty * sx)
                 * w;
             for c in 0..3 {
                 force[3 * a + c] += q[c];
@@ -394,6 +404,21 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
         let (Some((_, req)), Some(parts)) = (tangent.as_ref(), slot_parts.as_mut()) else {
             continue;
         };
+        // Membrane B rows per slot: d eps_i / d E_k = bm[k][i] (a 3-vector).
+        let mut bm = [[Vector3::zeros(); 3]; N_SHAPE];
+        // Bending: d kappa_i / d E_k = bb[k][i].
+        let mut bb = [[Vector3::zeros(); 3]; N_SHAPE];
+        for a in 0..N_SHAPE {
+            let (sx, sy) = (s.sx[a], s.sy[a]);
+            bm[a][0] = k.rx * sx;
+            bm[a][1] = k.ry * sy;
+            bm[a][2] = k.ry * sx + k.rx * sy;
+            if bending != BendingTangent::Dropped {
+                bb[a][0] = k.nhat * s.sxx[a] + ux[0] * sy - uy[0] * sx;
+                bb[a][1] = k.nhat * s.syy[a] + ux[1] * sy - uy[1] * sx;
+                bb[a][2] = (k.nhat * s.sxy[a] + ux[2] * sy - uy[2] * sx) * 2.0;
+            }
+        }
         let mat_coef = w * (req.stiffness + req.damping * beta);
         let geo_coef = w * req.stiffness;
         // Membrane material matrix: C for the elastic and the velocity parts, plus the damping
@@ -406,11 +431,8 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
         }
         let exact = bending == BendingTangent::Exact;
         // Bending geometric part (exact tangent only): Hessian of c̃·n̂ with
-        // c̃ = Σ f_i M_i r_(i), S̃ likewise.
-        let f = [mres[0], mres[1], 2.0 * mres[2]];
-        let ct = k.rxx * f[0] + k.ryy * f[1] + k.rxy * f[2];
+        // c̃ = Σ f_i M_i r_(i) (above), S̃ likewise.
         let phi = ct.dot(&k.nhat);
-        let ut = p * ct / k.nlen;
         let (skx, sky) = (skew(&k.rx), skew(&k.ry));
         let mut gmat = [Matrix3::zeros(); N_SHAPE]; // P J_k
         let mut an = [Vector3::zeros(); N_SHAPE]; // J_kᵀ n̂
@@ -460,6 +482,9 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
                         bm[a][0] * cme[i][0] + bm[a][1] * cme[i][1] + bm[a][2] * cme[i][2]
                     });
                 });
+                if bending == BendingTangent::Dropped {
+                    continue;
+                }
                 pairs.push(|l, r| {
                     fill_slots(l, |a| bb[a][i]);
                     fill_slots(r, |a| {
@@ -749,7 +774,11 @@ mod tests {
             for (amp, stretch) in [(2e-3, 1.004), (0.05, 0.99)] {
                 let e = perturbed(&e0, amp, stretch);
                 let ed = wobbly_velocities(0.1, 3);
-                for bending in [BendingTangent::Exact, BendingTangent::GaussNewton] {
+                for bending in [
+                    BendingTangent::Exact,
+                    BendingTangent::GaussNewton,
+                    BendingTangent::Dropped,
+                ] {
                     let mut f = [0.0; N_DOF];
                     let mut k = [[0.0; N_DOF]; N_DOF];
                     internal_force_with(
@@ -775,7 +804,7 @@ mod tests {
     }
 
     #[test]
-    fn gauss_newton_bending_tangent_is_within_1e6_for_the_net() {
+    fn gauss_newton_and_dropped_bending_tangents_stay_near_the_exact_one_for_the_net() {
         let net = NetPlate::kevlar_default();
         let (a, b) = (1.0, 1.0);
         let t = ElementTable::new(a, b);
@@ -788,27 +817,41 @@ mod tests {
         for (amp, stretch) in [(2e-4, 1.003), (0.03, 0.995)] {
             let e = perturbed(&e0, amp, stretch);
             let mut f = [0.0; N_DOF];
-            let mut k1 = [[0.0; N_DOF]; N_DOF];
-            let mut k2 = [[0.0; N_DOF]; N_DOF];
-            internal_force(&t, &r, &net, &e, None, 0.0, &mut f, Some((&mut k1, req)));
-            internal_force_with(
-                &t,
-                &r,
-                &net,
-                &e,
-                None,
-                0.0,
-                &mut f,
-                Some((&mut k2, req)),
-                BendingTangent::GaussNewton,
-            );
-            let scale = k1.iter().flatten().fold(0.0f64, |x, y| x.max(y.abs()));
-            let diff = k1
-                .iter()
-                .flatten()
-                .zip(k2.iter().flatten())
-                .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
-            assert!(diff > 0.0 && diff < 1e-6 * scale, "{diff} vs {scale}");
+            let mut exact = [[0.0; N_DOF]; N_DOF];
+            internal_force(&t, &r, &net, &e, None, 0.0, &mut f, Some((&mut exact, req)));
+            let scale = exact.iter().flatten().fold(0.0f64, |x, y| x.max(y.abs()));
+            let mut diffs = Vec::new();
+            // Bounds relative to the largest stiffness entry, 1 m elements: the dropped material
+            // part scales as D / (A11 a²) (1.1e-6 measured here, a quarter of it at 2 m).
+            for (bending, bound) in [
+                (BendingTangent::GaussNewton, 1e-6),
+                (BendingTangent::Dropped, 1e-5),
+            ] {
+                let mut k = [[0.0; N_DOF]; N_DOF];
+                internal_force_with(
+                    &t,
+                    &r,
+                    &net,
+                    &e,
+                    None,
+                    0.0,
+                    &mut f,
+                    Some((&mut k, req)),
+                    bending,
+                );
+                let diff = exact
+                    .iter()
+                    .flatten()
+                    .zip(k.iter().flatten())
+                    .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+                assert!(
+                    diff > 0.0 && diff < bound * scale,
+                    "{bending:?}: {diff} vs {scale}"
+                );
+                diffs.push(diff);
+            }
+            // Dropping the material part too leaves out more than the geometric part alone.
+            assert!(diffs[1] > diffs[0], "{diffs:?}");
         }
     }
 

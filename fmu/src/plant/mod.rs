@@ -285,18 +285,18 @@ struct NewtonBase {
 /// solver's decisions deterministic, so a restored FMU state resumes bit-identically).
 pub const FACTOR_COST_EVALS: f64 = 40.0;
 
-/// The bending part of the element tangent in the Newton matrix: Gauss-Newton (`B_bᵀ D B_b`,
-/// the curvature's second derivatives times the tiny bending moments dropped; within 1e-6 of
-/// the exact tangent for the net, `ancf::element` tests). The residual is exact either way, so
-/// only the Newton path changes. On the 2 m escape scenario's 8.0-8.5 s window (one thread, CPU
-/// time, mean of 3 alternating runs, 2-core machine): 8.56 s against 9.63 s with the exact
-/// tangent, 1,887 iterations and 374 factorisations against 1,877 and 377; the 2 m escape bench
-/// 164.0 s and 177.8 s in two runs of the same path (56,613 iterations, 10,097 factorisations)
-/// against 179.8 s (54,657, 9,298) with the exact tangent: that machine's wall times scatter by
-/// 10 %. The main job, `tools/capture`, completes with it (an older solver had discarded a step
-/// at 7.05 s with it that the exact tangent passed; not seen since the collapse floor and the
-/// Anderson mixing).
-pub const NEWTON_BENDING_TANGENT: BendingTangent = BendingTangent::GaussNewton;
+/// The bending part of the element tangent in the Newton matrix: none
+/// ([`BendingTangent::Dropped`]). The net's bending stiffness (`D11` = 0.12 N m against
+/// `A11` = 1.95e6 N/m) puts about `h² θ² D / a²` = 3e-7 kg on a node's diagonal, where its mass
+/// puts about 0.05 kg, so the Newton matrix loses nothing Newton can feel, and the element
+/// tangent half its outer products (damped force and tangent 22.7 -> 16.5 us an element,
+/// `cargo bench --bench net`). The residual keeps the exact bending force, so only the Newton
+/// path changes. On the 2 m escape scenario's 8.0-8.5 s window (one thread, CPU time, two
+/// alternating runs, session 9): 6.70 and 6.35 s against 8.39 and 7.91 s with the Gauss-Newton
+/// bending tangent (`B_bᵀ D B_b`, used from session 6 to 8), 1,795 iterations, 352
+/// factorisations and no halving against 1,887, 374 and 2; the tow window 12-14 s 16.97 s
+/// against 17.85 s, 5,975 iterations and 984 factorisations against 5,944 and 986.
+pub const NEWTON_BENDING_TANGENT: BendingTangent = BendingTangent::Dropped;
 
 /// Smallest backtracking fraction of a full-Newton step.
 const ALPHA_MIN: f64 = 1.0 / 32.0;
