@@ -56,7 +56,7 @@
 
 use std::sync::{Arc, Mutex};
 
-use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::solvers::{FullPivLu, SolveCore};
 use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, SymbolicLu};
 use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
@@ -212,7 +212,21 @@ struct SymbolicEntry {
     llt: Option<SymbolicLlt<usize>>,
     /// LU analysis (on first use).
     lu: Option<Arc<SymbolicLu<usize>>>,
+    /// The numeric LU's workspace and the requirement it was sized for, kept across the
+    /// factorisations of one analysis: allocated fresh (several MB at 2 m) it cost fresh pages
+    /// at every factorisation.
+    lu_scratch: Option<(StackReq, MemBuffer)>,
+    /// Numeric LU storage of dropped factorisations, reused by the next ones ([`LuPool`]).
+    lu_pool: LuPool,
 }
+
+/// Numeric LU factors given back by dropped factorisations (at most [`LU_POOL_SIZE`]), so that
+/// the next factorisation of the same analysis writes into storage of the right size instead of
+/// growing fresh vectors.
+type LuPool = Arc<Mutex<Vec<Box<NumericLu<usize, f64>>>>>;
+
+/// Numeric LUs kept in a [`LuPool`]: the plant holds one factorisation and builds the next.
+const LU_POOL_SIZE: usize = 2;
 
 impl SymbolicEntry {
     /// The entry of `asm`'s pattern (checked by the caller: inside the matrix); the analyses
@@ -337,6 +351,8 @@ impl SymbolicEntry {
             transpose,
             llt: None,
             lu: None,
+            lu_scratch: None,
+            lu_pool: LuPool::default(),
         })
     }
 
@@ -468,8 +484,20 @@ impl std::fmt::Debug for SymbolicCache {
 enum NetBlock {
     /// Cholesky of its symmetric part.
     Llt(Llt<usize, f64>),
-    /// LU with partial pivoting.
-    Lu(Arc<SymbolicLu<usize>>, Box<NumericLu<usize, f64>>),
+    /// LU with partial pivoting; its numeric storage goes back to the pool when dropped.
+    Lu(Arc<SymbolicLu<usize>>, Box<NumericLu<usize, f64>>, LuPool),
+}
+
+impl Drop for NetBlock {
+    fn drop(&mut self) {
+        if let NetBlock::Lu(_, numeric, pool) = self {
+            if let Ok(mut spare) = pool.lock() {
+                if spare.len() < LU_POOL_SIZE {
+                    spare.push(std::mem::take(numeric));
+                }
+            }
+        }
+    }
 }
 
 impl NetBlock {
@@ -477,7 +505,7 @@ impl NetBlock {
     fn solve_in_place(&self, rhs: MatMut<'_, f64>) -> Result<(), String> {
         match self {
             NetBlock::Llt(llt) => llt.solve_in_place_with_conj(Conj::No, rhs),
-            NetBlock::Lu(symbolic, numeric) => {
+            NetBlock::Lu(symbolic, numeric, _) => {
                 let par = Par::Seq;
                 let req = symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par);
                 let mut mem = MemBuffer::try_new(req)
@@ -594,20 +622,33 @@ impl Factorised {
                 let symbolic = e.symbolic_lu()?;
                 let par = Par::Seq;
                 let req = symbolic.factorize_numeric_lu_scratch::<f64>(par, Default::default());
-                let mut mem = MemBuffer::try_new(req)
-                    .map_err(|_| "newton matrix: out of memory for the LU".to_string())?;
-                let mut lu = NumericLu::new();
+                let mut mem = match e.lu_scratch.take() {
+                    Some((have, mem))
+                        if have.size_bytes() >= req.size_bytes()
+                            && have.align_bytes() >= req.align_bytes() =>
+                    {
+                        (have, mem)
+                    }
+                    _ => (
+                        req,
+                        MemBuffer::try_new(req)
+                            .map_err(|_| "newton matrix: out of memory for the LU".to_string())?,
+                    ),
+                };
+                let spare = e.lu_pool.lock().ok().and_then(|mut pool| pool.pop());
+                let mut lu = spare.unwrap_or_default();
                 let a11 = SparseColMatRef::new(e.a11.as_ref(), a11_vals);
                 symbolic
                     .factorize_numeric_lu(
                         &mut lu,
                         a11,
                         par,
-                        MemStack::new(&mut mem),
+                        MemStack::new(&mut mem.1),
                         Default::default(),
                     )
                     .map_err(|err| format!("newton matrix: LU failed ({err:?})"))?;
-                NetBlock::Lu(symbolic, Box::new(lu))
+                e.lu_scratch = Some(mem);
+                NetBlock::Lu(symbolic, lu, e.lu_pool.clone())
             }
         };
         let (off12, off21, off22) = (e.nnz11, e.nnz11 + n1 * b, e.nnz11 + 2 * n1 * b);
@@ -858,6 +899,42 @@ mod tests {
             }
             lu_analysis = Some(lu);
         }
+    }
+
+    #[test]
+    fn reused_lu_storage_and_workspace_give_the_bits_of_a_fresh_factorisation() {
+        let n = 40;
+        let cache = SymbolicCache::default();
+        let first = bordered_matrix(n, 7);
+        // The same pattern with other values.
+        let second: Vec<(usize, usize, f64)> = first
+            .iter()
+            .enumerate()
+            .map(|(k, &(i, j, v))| (i, j, v * (1.0 + 0.1 * ((k % 7) as f64))))
+            .collect();
+        let pool_len = |cache: &SymbolicCache| {
+            let slots = cache.0.lock().unwrap();
+            let pool = slots.bordered.as_ref().unwrap().lu_pool.clone();
+            let len = pool.lock().unwrap().len();
+            len
+        };
+        let f = Factorised::new(n, &first, &cache).unwrap();
+        assert!(matches!(f.net, NetBlock::Lu(..)));
+        assert_eq!(pool_len(&cache), 0);
+        drop(f);
+        assert_eq!(pool_len(&cache), 1, "the dropped LU's storage is kept");
+        let b = sequence(5, n);
+        let mut x = b.clone();
+        let reused = Factorised::new(n, &second, &cache).unwrap();
+        assert_eq!(pool_len(&cache), 0, "and taken by the next factorisation");
+        reused.solve(&mut x).unwrap();
+        let mut y = b.clone();
+        Factorised::new(n, &second, &SymbolicCache::default())
+            .unwrap()
+            .solve(&mut y)
+            .unwrap();
+        assert_eq!(x, y);
+        assert!(relative_residual(n, &second, &x, &b) < 1e-15);
     }
 
     #[test]
