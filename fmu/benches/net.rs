@@ -4,11 +4,12 @@
 
 use netpocket::ancf::assembly::{MatrixValues, PatternBuilder, SparseFactor};
 use netpocket::ancf::element::{
-    internal_force, internal_force_with, BendingTangent, TangentRequest,
+    internal_force_with, BendingTangent, ElementCoords, ElementReference, TangentRequest,
 };
 use netpocket::ancf::material::NetPlate;
 use netpocket::ancf::mesh::{Mesh, PocketGeometry};
 use netpocket::ancf::net::NetSystem;
+use netpocket::ancf::shape::ElementTable;
 use netpocket::ancf::system::{Evaluation, ImplicitSystem, IterationCoefficients};
 use std::hint::black_box;
 use std::sync::Arc;
@@ -25,6 +26,36 @@ fn time<F: FnMut()>(min_runs: usize, mut f: F) -> f64 {
     t0.elapsed().as_secs_f64() / n as f64
 }
 
+/// Mean time (s) of one element call: the force of the net element `e` (with the rates `e_dot`
+/// and damping `beta` when given) and, if asked, the tangent with that bending part.
+fn element_time(
+    table: &ElementTable,
+    reference: &ElementReference,
+    material: &NetPlate,
+    e: &ElementCoords,
+    e_dot: Option<&ElementCoords>,
+    beta: f64,
+    tangent: Option<(TangentRequest, BendingTangent)>,
+) -> f64 {
+    let mut f = [0.0; 36];
+    let mut k = Box::new([[0.0; 36]; 36]);
+    let bending = tangent.map_or(BendingTangent::Exact, |(_, b)| b);
+    time(if tangent.is_some() { 200 } else { 1000 }, || {
+        f = [0.0; 36];
+        black_box(internal_force_with(
+            table,
+            reference,
+            material,
+            black_box(e),
+            e_dot,
+            beta,
+            &mut f,
+            tangent.map(|(req, _)| (&mut *k, req)),
+            bending,
+        ));
+    })
+}
+
 fn main() {
     let net_m = NetPlate::kevlar_default();
     // element cost
@@ -37,52 +68,14 @@ fn main() {
     let e = mesh.element_coords(&qp, 7);
     let t = &mesh.tables[0];
     let r = &mesh.element_references[7];
-    let mut f = [0.0; 36];
-    let mut k = Box::new([[0.0; 36]; 36]);
-    let tf = time(1000, || {
-        f = [0.0; 36];
-        black_box(internal_force(
-            t,
-            r,
-            &net_m,
-            black_box(&e),
-            None,
-            0.0,
-            &mut f,
-            None,
-        ));
-    });
     let req = TangentRequest {
         stiffness: 1.0,
         damping: 0.0,
     };
-    let tk = time(200, || {
-        f = [0.0; 36];
-        black_box(internal_force(
-            t,
-            r,
-            &net_m,
-            black_box(&e),
-            None,
-            0.0,
-            &mut f,
-            Some((&mut k, req)),
-        ));
-    });
-    let tg = time(200, || {
-        f = [0.0; 36];
-        black_box(internal_force_with(
-            t,
-            r,
-            &net_m,
-            black_box(&e),
-            None,
-            0.0,
-            &mut f,
-            Some((&mut k, req)),
-            BendingTangent::GaussNewton,
-        ));
-    });
+    let call = |e_dot, beta, tangent| element_time(t, r, &net_m, &e, e_dot, beta, tangent);
+    let tf = call(None, 0.0, None);
+    let tk = call(None, 0.0, Some((req, BendingTangent::Exact)));
+    let tg = call(None, 0.0, Some((req, BendingTangent::GaussNewton)));
     // What the plant's Newton loop calls: the Kelvin-Voigt damped force (beta = 1e-3 s, some
     // nodal rates), alone and with the Newton matrix's tangent (bending dropped).
     let mut ed = e;
@@ -95,33 +88,8 @@ fn main() {
         stiffness: 1.0,
         damping: 0.5,
     };
-    let tfd = time(1000, || {
-        f = [0.0; 36];
-        black_box(internal_force(
-            t,
-            r,
-            &net_m,
-            black_box(&e),
-            Some(&ed),
-            1e-3,
-            &mut f,
-            None,
-        ));
-    });
-    let tkd = time(200, || {
-        f = [0.0; 36];
-        black_box(internal_force_with(
-            t,
-            r,
-            &net_m,
-            black_box(&e),
-            Some(&ed),
-            1e-3,
-            &mut f,
-            Some((&mut k, damped_req)),
-            BendingTangent::Dropped,
-        ));
-    });
+    let tfd = call(Some(&ed), 1e-3, None);
+    let tkd = call(Some(&ed), 1e-3, Some((damped_req, BendingTangent::Dropped)));
     println!(
         "element internal force: {:.2} us; force + exact tangent: {:.2} us; force + Gauss-Newton bending tangent: {:.2} us",
         tf * 1e6,
