@@ -8,7 +8,8 @@
 //! solver's reuse-then-refactor path, LINE=1 samples the residual between two full-Newton
 //! iterates (LINE_IT, 5) for kinks (see the functions' docs); PRINT_W=1 prints the spacecraft's
 //! rate after every communication step; PRINT_V0=1 the committed approach speeds of the points
-//! in contact every 0.25 s.
+//! in contact every 0.25 s; ALPHA_SCAN=1 scans the first full-Newton step of the next step
+//! (see [`alpha_scan`]).
 use netpocket::capture::params::{NetParams, PlantParams};
 use netpocket::capture::state_bytes::StateWriter;
 use netpocket::plant::Plant;
@@ -185,6 +186,9 @@ fn main() {
     }
     if std::env::var_os("LINE").is_some() {
         residual_line(&plant);
+    }
+    if std::env::var_os("ALPHA_SCAN").is_some() {
+        alpha_scan(&plant);
     }
 }
 
@@ -496,6 +500,132 @@ pub fn newton_path(plant: &Plant) {
             d.iamax(),
             r1.amax(),
             r1.iamax()
+        );
+    }
+}
+
+/// Where the first full-Newton step of the next internal step goes wrong (ALPHA_SCAN=1).
+///
+/// With `Δ` the full-Newton increment at the step's start `u0` (dense LU of the analytic
+/// matrix), it prints: the converged step's largest velocity change per slot kind (the plant's
+/// own solver, for scale); the eight largest entries of `Δ` with their slot, node and the strain
+/// range of the node's elements; `|r(u0 - Δ)|` with every net entry of `Δ` clipped to ±cap; and
+/// for `α = 2^-k` the residual by block against the linear model's `(1 - α) |r0|`, with how many
+/// Gauss-point thread strains change regime (compressed `e <= 0`, the tension ramp
+/// `0 < e < net.slack_band`, taut) between `u0` and `u0 - α Δ`.
+pub fn alpha_scan(plant: &Plant) {
+    use nalgebra::DVector;
+    let mut memory = plant.contact_memory();
+    let u0 = plant.newton_start();
+    let n = u0.len();
+    let n_net = n - 12;
+    let r0 = DVector::from_vec(plant.newton_residual_with_memory(&u0, &mut memory));
+    let d = analytic_matrix(plant, &u0, &mut memory)
+        .lu()
+        .solve(&r0)
+        .expect("singular");
+    let e0 = plant.theta_strains(&u0);
+    let residual_at = |u: &[f64]| {
+        let mut mem = memory.clone();
+        DVector::from_vec(plant.newton_residual_with_memory(u, &mut mem))
+    };
+
+    // The converged step, for scale: global slot coordinate (i / 3) % 3 is 0 for positions.
+    let mut next = plant.clone();
+    next.step_to(plant.time() + plant.params.solver.step)
+        .unwrap();
+    let (v0, v1) = (&plant.state().v, &next.state().v);
+    let (mut pos, mut grad) = (0.0f64, 0.0f64);
+    for i in 0..v0.len() {
+        let dv = (v1[i] - v0[i]).abs();
+        if (i / 3) % 3 == 0 {
+            pos = pos.max(dv);
+        } else {
+            grad = grad.max(dv);
+        }
+    }
+    println!("converged step: max |dv| position slots {pos:.3e} m/s, slope slots {grad:.3e} 1/s");
+
+    // The largest increments: unknowns 3k..3k+3 are the free slot plant.free_slot(k).
+    let mesh = plant.mesh();
+    let mut order: Vec<usize> = (0..n_net).collect();
+    order.sort_by(|&a, &b| d[b].abs().total_cmp(&d[a].abs()));
+    for &i in order.iter().take(8) {
+        let slot = plant.free_slot(i / 3);
+        let node = slot / 3;
+        let elements: Vec<String> = (0..mesh.elements.len())
+            .filter(|&el| mesh.elements[el].nodes.contains(&node))
+            .map(|el| {
+                let gauss = &e0[9 * el..9 * el + 9];
+                let lo = gauss.iter().fold(f64::MAX, |m, e| m.min(e[0]).min(e[1]));
+                let hi = gauss.iter().fold(f64::MIN, |m, e| m.max(e[0]).max(e[1]));
+                format!("{el} [{lo:.1e}, {hi:.1e}]")
+            })
+            .collect();
+        println!(
+            "increment {i}: {:.2e} (residual {:.2e}) slot {slot} = node {node} {}, component {}; elements (strain range) {}",
+            d[i],
+            r0[i],
+            ["r", "r_x", "r_y"][slot % 3],
+            i % 3,
+            elements.join(", ")
+        );
+    }
+
+    for cap in [f64::INFINITY, 30.0, 10.0, 3.0, 1.0] {
+        let u: Vec<f64> = (0..n)
+            .map(|i| {
+                u0[i]
+                    - if i < n_net {
+                        d[i].clamp(-cap, cap)
+                    } else {
+                        d[i]
+                    }
+            })
+            .collect();
+        let clipped = d.iter().take(n_net).filter(|x| x.abs() > cap).count();
+        let r = residual_at(&u);
+        println!(
+            "net increments clipped to {cap}: {clipped} clipped, |r| {:.3e} at {}",
+            r.amax(),
+            r.iamax()
+        );
+    }
+
+    let band = plant.params.net.slack_band;
+    let regime = |e: f64| usize::from(e > 0.0) + usize::from(e >= band);
+    for k in 0..14 {
+        let alpha = 0.5f64.powi(k);
+        let u: Vec<f64> = u0
+            .iter()
+            .zip(d.iter())
+            .map(|(x, di)| x - alpha * di)
+            .collect();
+        let r = residual_at(&u);
+        // changes[a + b - 1]: compressed <-> ramp, compressed <-> taut, ramp <-> taut.
+        let mut changes = [0usize; 3];
+        let mut max_de = 0.0f64;
+        for (p, q) in e0.iter().zip(&plant.theta_strains(&u)) {
+            for c in 0..2 {
+                let (a, b) = (regime(p[c]), regime(q[c]));
+                if a != b {
+                    changes[a + b - 1] += 1;
+                }
+                max_de = max_de.max((p[c] - q[c]).abs());
+            }
+        }
+        let block = |a: usize, b: usize| r.rows(a, b - a).amax();
+        println!(
+            "alpha 2^-{k}: |r| {:.3e} (linear model {:.3e}): net {:.2e}, spacecraft v {:.2e} w {:.2e}, target {:.2e}; regime changes compressed-ramp {}, compressed-taut {}, ramp-taut {}; max |d eps| {max_de:.2e}",
+            r.amax(),
+            (1.0 - alpha) * r0.amax(),
+            block(0, n_net),
+            block(n_net, n_net + 3),
+            block(n_net + 3, n_net + 6),
+            block(n_net + 6, n),
+            changes[0],
+            changes[1],
+            changes[2]
         );
     }
 }

@@ -1167,6 +1167,17 @@ impl Plant {
         (x1, v1)
     }
 
+    /// The global slot (node `slot / 3`, coordinate `slot % 3`: r, r_x, r_y) of the free unknowns
+    /// `3k..3k+3` (`usize::MAX` if there is no such block). For solver diagnostics.
+    #[doc(hidden)]
+    pub fn free_slot(&self, k: usize) -> usize {
+        self.attach
+            .roles
+            .iter()
+            .position(|r| matches!(r, SlotRole::Free(j) if *j == k))
+            .unwrap_or(usize::MAX)
+    }
+
     /// Membrane strains `[eps_x, eps_y, gamma]` (-) at every Gauss point of every element at
     /// the θ-point of the next step's unknowns `u` (element-major). For solver diagnostics.
     #[doc(hidden)]
