@@ -1,6 +1,6 @@
 //! Diagnostic: the escape scenario with the PD loop of tests/plant_escape.rs; saves the plant
 //! state at T_SAVE to STATE_FILE, or (LOAD=1) resumes from it, in communication steps of DT
-//! (s, 0.05) up to T_END. Parameters: ES, NB, SHEAR, SB, CF, VS, MU, KC (contact.stiffness), EXP (contact.exponent), RE, RI, NT, DXT
+//! (s, 0.05) up to T_END. Parameters: ES, NB, SHEAR, SB, CF, BETA (net.rayleigh_beta), VS, MU, KC (contact.stiffness), EXP (contact.exponent), RE, RI, NT, DXT
 //! (newton_dx_tol), MI, AD (anderson_depth), H, TH (threads). T_STOP: after loading, one `step_to(T_STOP)` (the start
 //! of a failing internal step) and the state there. At the end (CMP_H overrides the step they
 //! use): FD=1 checks the Newton matrix's columns against finite differences, NEWTON_CMP=1 runs
@@ -35,6 +35,7 @@ fn main() {
     net.shear_fraction = env("SHEAR").unwrap_or(1e-3);
     set(&mut net.slack_band, "SB");
     set(&mut net.compression_fraction, "CF");
+    set(&mut net.rayleigh_beta, "BETA");
     let mut p = PlantParams {
         net,
         ..PlantParams::default()
