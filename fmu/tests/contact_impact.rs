@@ -274,6 +274,14 @@ fn target_striking_a_free_kevlar_net_conserves_momentum() {
     // points cross the smoothing band (1e-4 strain) in every step, and the modified-Newton reuse
     // policy costs more than it saves (measured over these 200 steps: 26.9 iterations and 15.4
     // factorisations per step against 7.9 and 8.2 with full Newton; 3.4 with linear threads).
+    //
+    // Linear momentum is conserved to roundoff (forces in equal and opposite pairs). Angular
+    // momentum is not conserved exactly by generalized-alpha at rho_inf 0.8: its error is
+    // O(h^2) per step and follows the trajectory's high-frequency content. Measured on this
+    // strike: 2.7e-7 |L0| with the former quadratic tension ramp, 1.0e-5 |L0| with the C2
+    // smoothstep ramp (session 10; the contact starts 10 ms earlier and the trajectories part).
+    // A contact torque missing its lever arm would leave about |F| r t = 60 N x 0.8 m x 0.1 s
+    // = 5 N m s, 1e-1 |L0|, so 3e-5 |L0| still tells the two apart by three orders.
     let s = strike_free_net(Arc::new(NetPlate::kevlar_default()), 1.0, 200, true);
     s.print("free Kevlar net");
     assert!(
@@ -281,7 +289,7 @@ fn target_striking_a_free_kevlar_net_conserves_momentum() {
         "the impact did happen"
     );
     assert!(s.dp < 1e-8 * s.p0, "linear momentum drift {:e}", s.dp);
-    assert!(s.dl < 1e-6 * s.l0, "angular momentum drift {:e}", s.dl);
+    assert!(s.dl < 3e-5 * s.l0, "angular momentum drift {:e}", s.dl);
 }
 
 #[test]

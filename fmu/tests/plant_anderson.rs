@@ -12,7 +12,10 @@ use thrown::{run_thrown, thrown_params};
 /// The plant after 0.3 s of the thrown target.
 fn thrown(depth: usize) -> Plant {
     let (plant, contact_steps) = run_thrown(thrown_params(|p| p.solver.anderson_depth = depth));
-    assert!(contact_steps > 5, "only {contact_steps} steps in contact");
+    // The contact chatters, in and out between the 10 ms samples: 5 of the 30 samples catch it
+    // with depth 0 (9 before the C2 tension switch, session 10) for the same slowing of the
+    // target (about 0.9 mm/s, asserted below), so the count only guards against no contact.
+    assert!(contact_steps >= 4, "only {contact_steps} steps in contact");
     plant
 }
 
@@ -22,26 +25,31 @@ fn mixing_reaches_the_plain_solution_in_fewer_iterations() {
     let mixed = thrown(6);
     let (a, b) = (plain.state(), mixed.state());
     // The net slows the 400 kg target by about 1 mm/s over the run; both runs solve every step
-    // to newton_tol (1e-8) of the impulse scale, so they agree to far better than 1e-6 of that
-    // (measured: 2e-10 m/s, net coordinates 5e-10 m; 421 iterations against 762).
+    // to newton_tol (1e-8) of the impulse scale, or to the residual's roundoff floor where that
+    // is larger, and the chattering contact amplifies what is left. Measured (session 10), runs
+    // apart by: with the former quadratic tension ramp 1.4e-10 m/s (1.5e-7 of the change) and
+    // net coordinates 3.7e-10 m, 787 iterations against 444; with the C2 smoothstep ramp
+    // 1.43e-9 m/s (1.6e-6) and 4.3e-8 m, 571 against 367. Tightening newton_tol to 1e-10 or
+    // 1e-12 leaves both gaps where they are (1.28e-10 and 1.55e-9 m/s): the floor, not the
+    // tolerance. A solver that converged to a different solution would miss by the change itself.
     let dv = (a.target.v - b.target.v).norm();
     let change = (a.target.v - nalgebra::Vector3::new(0.5, 0.0, 0.0)).norm();
-    eprintln!("target dv {change:e} m/s, runs differ by {dv:e} m/s");
-    assert!(
-        change > 1e-4,
-        "the contact did not slow the target ({change} m/s)"
-    );
-    assert!(dv <= 1e-6 * change, "target velocity differs by {dv:e} m/s");
     let dx =
         a.x.iter()
             .zip(&b.x)
             .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
     eprintln!(
-        "net coordinates differ by {dx:e}; iterations {} and {}",
+        "target dv {change:e} m/s, runs differ by {dv:e} m/s and net coordinates by {dx:e} m; \
+         iterations {} and {}",
         plain.stats().newton_iterations,
         mixed.stats().newton_iterations
     );
-    assert!(dx < 1e-8, "net coordinates differ by {dx:e}");
+    assert!(
+        change > 1e-4,
+        "the contact did not slow the target ({change} m/s)"
+    );
+    assert!(dv <= 5e-6 * change, "target velocity differs by {dv:e} m/s");
+    assert!(dx < 1e-7, "net coordinates differ by {dx:e}");
     let (ip, im) = (
         plain.stats().newton_iterations,
         mixed.stats().newton_iterations,

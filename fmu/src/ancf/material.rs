@@ -126,9 +126,17 @@ impl PlateMaterial for IsotropicPlate {
 /// `D12 = 0`, `D66 = twist_fraction D11`.
 ///
 /// Threads carry no compression: per thread direction the resultant is
-/// `N = A11 (c eps + (1 - c) ramp(eps))` for `eps >= 0`, with `c = compression_fraction` and the
-/// C1 ramp `ramp = eps^2/(2 delta)` for `0 < eps < delta`, `eps - delta/2` beyond,
-/// `delta = smoothing_strain` (a kink stalls Newton when many points sit near zero strain).
+/// `N = A11 (c eps + (1 - c) ramp(eps))` for `eps >= 0`, with `c = compression_fraction`,
+/// `delta = smoothing_strain` and the ramp's slope rising as a smoothstep over the band:
+/// `ramp' = 3 x^2 - 2 x^3`, `ramp = delta (x^3 - x^4/2)` with `x = eps/delta` for
+/// `0 < eps < delta`, `ramp = eps - delta/2` beyond (energy `delta^2 (x^4/4 - x^5/10)`, then
+/// `0.15 delta^2 + (eps^2 - delta^2)/2 - delta (eps - delta)/2`). The law is C2: its tangent has
+/// no kink at either end of the band, so neither has the Kelvin-Voigt resultant, which is the
+/// tangent times the strain rate (design note net-physics §2: a kink stalls Newton when many
+/// points sit near zero strain). The former quadratic ramp `eps^2/(2 delta)` had one at both
+/// ends; the 2 m escape scenario's capture window (8.0-8.5 s) took 1,795 Newton iterations and
+/// 352 factorisations with it, 1,736 and 299 with the smoothstep, its tow window (12-13 s) 2,706
+/// and 407 against 2,470 and 309 (`docs/validation.md`, session 10).
 ///
 /// In compression the threads buckle, so the residual compressive resultant saturates at the
 /// buckling load `N_b = buckling_load` (N/m) instead of growing linearly:
@@ -288,12 +296,18 @@ impl NetPlate {
             return self.compressed(e);
         }
         let (r, dr, w) = if e < d {
-            (e * e / (2.0 * d), e / d, e * e * e / (6.0 * d))
+            let x = e / d;
+            let (x2, x3) = (x * x, x * x * x);
+            (
+                d * (x3 - 0.5 * x3 * x),
+                3.0 * x2 - 2.0 * x3,
+                d * d * x2 * x2 * (0.25 - 0.1 * x),
+            )
         } else {
             (
                 e - 0.5 * d,
                 1.0,
-                d * d / 6.0 + 0.5 * (e * e - d * d) - 0.5 * d * (e - d),
+                0.15 * d * d + 0.5 * (e * e - d * d) - 0.5 * d * (e - d),
             )
         };
         (
@@ -322,13 +336,19 @@ impl NetPlate {
         (n, k)
     }
 
-    /// `d^2 N / d eps^2` over A11 at strain `e` (1): `(1 - c)/delta` on the tension ramp,
+    /// `d^2 N / d eps^2` over A11 at strain `e` (1): `(1 - c) 6 x (1 - x) / delta` on the tension
+    /// ramp (`x = e / delta`),
     /// `-2 c^2 t (1 - t^2) / n_b` on the saturating compressive branch (`t = tanh(c e / n_b)`,
     /// `n_b = N_b / A11`), zero where the law is linear.
     fn thread_curvature(&self, e: f64) -> f64 {
         let (c, d) = (self.compression_fraction, self.smoothing_strain);
         if e > 0.0 {
-            return if e < d { (1.0 - c) / d } else { 0.0 };
+            return if e < d {
+                let x = e / d;
+                (1.0 - c) * 6.0 * x * (1.0 - x) / d
+            } else {
+                0.0
+            };
         }
         if c == 0.0 || !self.buckling_load.is_finite() {
             return 0.0;
@@ -460,6 +480,38 @@ mod tests {
                 assert_eq!(net.thread_force(e), (n, dn), "strain {e}, N_b {nb}");
             }
         }
+    }
+
+    #[test]
+    fn the_tension_switch_is_c2_with_the_smoothstep_closed_form() {
+        let net = NetPlate::kevlar_default();
+        let (c, d) = (net.compression_fraction, net.smoothing_strain);
+        // Mid-band: ramp(delta/2) = delta (1/8 - 1/32), ramp' = 1/2, ramp'' = 1.5/delta.
+        let (n, k, _) = net.thread(0.5 * d);
+        assert!((n - (c * 0.5 * d + (1.0 - c) * 3.0 * d / 32.0)).abs() < 1e-15 * d);
+        assert!((k - (c + (1.0 - c) * 0.5)).abs() < 1e-14);
+        assert!((net.thread_curvature(0.5 * d) - (1.0 - c) * 1.5 / d).abs() < 1e-9 / d);
+        // Value, slope and curvature are continuous across both ends of the band (the former
+        // quadratic ramp's curvature jumped by (1 - c)/delta at each).
+        for e in [0.0, d] {
+            let h = 1e-9 * d;
+            let (lo, hi) = (net.thread(e - h), net.thread(e + h));
+            assert!((lo.0 - hi.0).abs() < 1e-8 * d, "force at {e}");
+            assert!((lo.1 - hi.1).abs() < 1e-7, "slope at {e}");
+            let (clo, chi) = (net.thread_curvature(e - h), net.thread_curvature(e + h));
+            assert!(
+                (clo - chi).abs() < 1e-5 * (1.0 - c) / d,
+                "curvature at {e}: {clo} / {chi}"
+            );
+        }
+        // Beyond the band the ramp is the shifted line eps - delta/2, its energy continuous.
+        let (n2, k2, w2) = net.thread(3.0 * d);
+        assert!((n2 - (c * 3.0 * d + (1.0 - c) * 2.5 * d)).abs() < 1e-15);
+        assert_eq!(k2, 1.0);
+        let (_, _, w_in) = net.thread(d * (1.0 - 1e-12));
+        let (_, _, w_out) = net.thread(d);
+        assert!((w_in - w_out).abs() < 1e-9 * w_out);
+        assert!(w2 > w_out);
     }
 
     #[test]
