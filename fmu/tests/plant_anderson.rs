@@ -31,7 +31,10 @@ fn mixing_reaches_the_plain_solution_in_fewer_iterations() {
     // net coordinates 3.7e-10 m, 787 iterations against 444; with the C2 smoothstep ramp
     // 1.43e-9 m/s (1.6e-6) and 4.3e-8 m, 571 against 367. Tightening newton_tol to 1e-10 or
     // 1e-12 leaves both gaps where they are (1.28e-10 and 1.55e-9 m/s): the floor, not the
-    // tolerance. A solver that converged to a different solution would miss by the change itself.
+    // tolerance. What grew is the trajectory's sensitivity: perturbing net.slack_band by 1e-9 of
+    // itself moves the end state by 3.8e-12 m/s and 1.0e-11 m with the former ramp, by 7.8e-11
+    // m/s and 2.4e-9 m with the smoothstep. A solver that converged to a different solution
+    // would miss by the change itself.
     let dv = (a.target.v - b.target.v).norm();
     let change = (a.target.v - nalgebra::Vector3::new(0.5, 0.0, 0.0)).norm();
     let dx =
