@@ -285,6 +285,10 @@ struct NewtonBase {
 /// solver's decisions deterministic, so a restored FMU state resumes bit-identically).
 pub const FACTOR_COST_EVALS: f64 = 40.0;
 
+/// Relative difference of two step lengths (s) that counts as roundoff: a Newton matrix built
+/// for the one serves the other (modified Newton; the matrix need not be exact).
+pub const SAME_STEP: f64 = 1e-9;
+
 /// The bending part of the element tangent in the Newton matrix: none
 /// ([`BendingTangent::Dropped`]). The net's bending stiffness (`D11` = 0.12 N m against
 /// `A11` = 1.95e6 N/m) puts about `h² θ² D / a²` = 3e-7 kg on a node's diagonal, where its mass
@@ -875,7 +879,11 @@ impl Plant {
     /// - the iterates of one matrix are mixed by Anderson acceleration over the last
     ///   `solver.anderson_depth` differences ([`anderson`]): on the 2 m escape scenario's
     ///   8.0-8.5 s window 2,242 iterations and 523 factorisations at depth 6 against 3,157
-    ///   and 546 for plain modified Newton (depth 0, which is the old solver to the last bit).
+    ///   and 546 for plain modified Newton (depth 0, which is the old solver to the last bit);
+    /// - once the residual test is met and only the increment test is not, the residual is at
+    ///   its roundoff floor and its rises are noise: the current matrix iterates on without
+    ///   backtracking or refactorising. On the 0.5 m mesh's free flight (0-0.3 s) that test had
+    ///   drawn 62 of 74 factorisations and 44 % of the residual evaluations.
     #[allow(clippy::type_complexity)]
     fn try_step(
         &self,
@@ -909,10 +917,17 @@ impl Plant {
         let floor = 100.0 * f64::EPSILON * self.params.net.membrane_stiffness() * size * h;
         let mut memory = s0.contact_v0.clone();
         // Modified Newton across steps: start from the last step's matrix if it was built for
-        // this step length (the matrix's origin is part of the state, so a restored plant
-        // rebuilds the very same factorisation).
-        let mut current: Option<Jacobian> =
-            self.jacobian.as_ref().filter(|j| j.origin.h == h).cloned();
+        // this step length, to roundoff (the matrix's origin is part of the state, so a
+        // restored plant rebuilds the very same factorisation). The last step of a
+        // communication interval is its remainder, `t_end - t`, which misses `solver.step` by
+        // the roundoff of the plant's time: compared exactly, it and the step after it found
+        // no matrix (18 factorisations on the 0.5 m mesh's first 0.1 s in 10 ms communication
+        // steps, 1 with the tolerance).
+        let mut current: Option<Jacobian> = self
+            .jacobian
+            .as_ref()
+            .filter(|j| (j.origin.h - h).abs() <= SAME_STEP * h)
+            .cloned();
         let mut factor: Option<Arc<Factorised>> = current.as_ref().map(|j| j.factor.clone());
         let mut factorisations = 0;
         let mut base: Option<NewtonBase> = None;
@@ -949,7 +964,8 @@ impl Plant {
                     ev.outputs.contact.max_penetration,
                 );
             }
-            if inf <= tol && defect <= tol && (last_dx <= dx_tol || inf == 0.0) {
+            let residual_met = inf <= tol && defect <= tol;
+            if residual_met && (last_dx <= dx_tol || inf == 0.0) {
                 self.contact.check_penetration(&ev.outputs.contact)?;
                 return Ok((
                     ev.end,
@@ -961,7 +977,11 @@ impl Plant {
                 ));
             }
             let mut refactor = factor.is_none();
-            if let Some(b) = &mut base {
+            // With the residual test met, only the increment test keeps Newton going: the
+            // residual sits at or near its roundoff floor and no longer measures progress, so
+            // its rises (noise) neither backtrack nor refactorise; the current matrix iterates
+            // on until the increment is small enough.
+            if let Some(b) = base.as_mut().filter(|_| !residual_met) {
                 // NaN-explicit: a non-finite residual counts as no decrease.
                 let sufficient = l2 <= (1.0 - 1e-4 * b.alpha) * b.l2;
                 let decreased = l2 <= b.l2;
