@@ -33,8 +33,11 @@ fn mixing_reaches_the_plain_solution_in_fewer_iterations() {
     // 1e-12 leaves both gaps where they are (1.28e-10 and 1.55e-9 m/s): the floor, not the
     // tolerance. What grew is the trajectory's sensitivity: perturbing net.slack_band by 1e-9 of
     // itself moves the end state by 3.8e-12 m/s and 1.0e-11 m with the former ramp, by 7.8e-11
-    // m/s and 2.4e-9 m with the smoothstep. A solver that converged to a different solution
-    // would miss by the change itself.
+    // m/s and 2.4e-9 m with the smoothstep. Since session 11's stopping rules (no backtracking
+    // or refactorising on the residual's noise once its test is met; one matrix across step
+    // lengths that differ by roundoff) the runs part by 2.7e-10 m/s and 8.0e-9 m, 672
+    // iterations against 453. A solver that converged to a different solution would miss by
+    // the change itself.
     let dv = (a.target.v - b.target.v).norm();
     let change = (a.target.v - nalgebra::Vector3::new(0.5, 0.0, 0.0)).norm();
     let dx =
