@@ -38,11 +38,10 @@ fn an_accepted_step_is_within_the_increment_tolerance() {
         p.solver.newton_dx_tol = 1e-14;
     });
     assert_eq!((run.stats().steps, exact.stats().steps), (20, 20));
-    let steps = run.stats().steps as f64;
     let dx = max_difference(&run.state().x, &exact.state().x);
     let dv = max_difference(&run.state().v, &exact.state().v);
     eprintln!(
-        "{steps} steps, {} and {} iterations: coordinates apart by {dx:e}, rates by {dv:e}",
+        "{} and {} iterations: coordinates apart by {dx:e}, rates by {dv:e}",
         run.stats().newton_iterations,
         exact.stats().newton_iterations
     );

@@ -880,9 +880,9 @@ impl Plant {
     ///   `solver.anderson_depth` differences ([`anderson`]): on the 2 m escape scenario's
     ///   8.0-8.5 s window 2,242 iterations and 523 factorisations at depth 6 against 3,157
     ///   and 546 for plain modified Newton (depth 0, which is the old solver to the last bit);
-    /// - once the residual test is met and only the increment test is not, the residual is at
-    ///   its roundoff floor and its rises are noise: the current matrix iterates on without
-    ///   backtracking or refactorising. On the 0.5 m mesh's free flight (0-0.3 s) that test had
+    /// - once the residual test is met and only the increment test is not, the residual is
+    ///   within its tolerance (on the fine meshes at its roundoff floor) and its rises are
+    ///   noise: the current matrix iterates on without backtracking or refactorising. On the 0.5 m mesh's free flight (0-0.3 s) that test had
     ///   drawn 62 of 74 factorisations and 44 % of the residual evaluations.
     #[allow(clippy::type_complexity)]
     fn try_step(
@@ -978,9 +978,10 @@ impl Plant {
             }
             let mut refactor = factor.is_none();
             // With the residual test met, only the increment test keeps Newton going: the
-            // residual sits at or near its roundoff floor and no longer measures progress, so
-            // its rises (noise) neither backtrack nor refactorise; the current matrix iterates
-            // on until the increment is small enough.
+            // residual is within its tolerance (on the fine meshes at its roundoff floor) and
+            // no longer measures progress, so its rises neither backtrack nor refactorise; the
+            // current matrix iterates on until the increment is small enough (a rise above the
+            // tolerance brings the checks back).
             if let Some(b) = base.as_mut().filter(|_| !residual_met) {
                 // NaN-explicit: a non-finite residual counts as no decrease.
                 let sufficient = l2 <= (1.0 - 1e-4 * b.alpha) * b.l2;
