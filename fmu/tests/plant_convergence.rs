@@ -3,7 +3,7 @@
 //! the roundoff of a communication interval's last step, costs no new matrix.
 
 use netpocket::capture::params::{NetParams, PlantParams};
-use netpocket::plant::Plant;
+use netpocket::plant::{Plant, SLOPE_REACH};
 
 /// The plant on `size` (m) elements after `t` s of the escape scenario's start (the net's free
 /// flight, no contact), with `adjust` applied to the parameters.
@@ -29,6 +29,16 @@ fn max_difference(a: &[f64], b: &[f64]) -> f64 {
         .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()))
 }
 
+/// The largest displacement of a point of the net between two configurations `a` and `b` (9
+/// coordinates per node) whose elements' sides are at most `side` (m), as the increment test
+/// weighs it: a position difference as is, a slope difference times its reach `4 side / 27`.
+fn point_difference(a: &[f64], b: &[f64], side: f64) -> f64 {
+    a.iter().zip(b).enumerate().fold(0.0f64, |m, (i, (p, q))| {
+        let w = if i % 9 < 3 { 1.0 } else { SLOPE_REACH * side };
+        m.max(w * (p - q).abs())
+    })
+}
+
 #[test]
 fn an_accepted_step_is_within_the_increment_tolerance() {
     let t = 0.1;
@@ -38,19 +48,22 @@ fn an_accepted_step_is_within_the_increment_tolerance() {
         p.solver.newton_dx_tol = 1e-14;
     });
     assert_eq!((run.stats().steps, exact.stats().steps), (20, 20));
-    let dx = max_difference(&run.state().x, &exact.state().x);
+    // The 1 m mesh's elements: 12 m / 12 along, 5.78 m / 6 around.
+    let side = 1.0;
+    let dx = point_difference(&run.state().x, &exact.state().x, side);
     let dv = max_difference(&run.state().v, &exact.state().v);
     eprintln!(
-        "{} and {} iterations: coordinates apart by {dx:e}, rates by {dv:e}",
+        "{} and {} iterations: points apart by {dx:e} m, coordinates by {:e}, rates by {dv:e}",
         run.stats().newton_iterations,
-        exact.stats().newton_iterations
+        exact.stats().newton_iterations,
+        max_difference(&run.state().x, &exact.state().x),
     );
-    // An accepted step's last correction moved no coordinate by more than dx_tol (1e-10 m),
-    // and the corrections contract fast (by 0.1-0.5 each), so what is left of each step's error
-    // is well under it: over the 20 steps the coordinates end 2.6e-12 m apart (measured). With
-    // dx_tol 100 times looser the same run ends 3.3e-10 m apart, and this test fails.
+    // An accepted step's last correction moved no point of the net by more than dx_tol
+    // (1e-10 m), and the corrections contract fast (by 0.1-0.5 each), so what is left of each
+    // step's error is well under it: over the 20 steps the points end 3.0e-12 m apart (measured).
+    // With dx_tol 100 times looser the same run ends 3.2e-10 m apart, and this test fails.
     let dx_tol = PlantParams::default().solver.newton_dx_tol;
-    assert!(dx <= dx_tol, "coordinates apart by {dx:e}");
+    assert!(dx <= dx_tol, "points apart by {dx:e} m");
 }
 
 #[test]

@@ -326,7 +326,8 @@ pub struct SolverParams {
     /// single term of any row, N s).
     pub newton_tol: f64,
     /// Newton increment tolerance (m; rad for rotations), 1e-10: the last Newton correction may
-    /// move no coordinate by more than this (`h |Δu|`).
+    /// move no point of the net by more than this (`h |Δu|`, a slope correction weighted by the
+    /// largest displacement it causes in its elements, `4 a / 27` for a side `a`).
     pub newton_dx_tol: f64,
     /// Newton iterations (residual evaluations) before a step counts as failed, 100 (modified
     /// Newton: cheap iterations).

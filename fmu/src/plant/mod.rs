@@ -187,6 +187,9 @@ pub struct Plant {
     element_pattern: Arc<Vec<u64>>,
     matrix: MatrixBuffer,
     jacobian: Option<Jacobian>,
+    /// Per unknown, the largest displacement (m) of a point of the net, or the rotation (rad) of
+    /// a body, per unit of `h Δu` ([`increment_reach`]): the increment test's weights.
+    increment_reach: Vec<f64>,
 }
 
 /// One assembly of the Newton matrix: the net elements' values over the plant's fixed
@@ -454,8 +457,10 @@ impl Plant {
             element_pattern: Arc::new(Vec::new()),
             matrix: MatrixBuffer::default(),
             jacobian: None,
+            increment_reach: Vec::new(),
         };
         plant.element_pattern = Arc::new(plant.element_keys());
+        plant.increment_reach = increment_reach(&plant.mesh, &plant.attach);
         plant.write_vtk()?;
         Ok(plant)
     }
@@ -867,8 +872,9 @@ impl Plant {
     ///   the sum of all linear-momentum rows, i.e. the step's error in `Δp = h F_in`) are at most
     ///   `solver.newton_tol` times the impulse scale (the largest single term of any row; at
     ///   least the roundoff floor `100 eps A11 a h` of the element forces), and the
-    ///   last increment moved no coordinate by more than `solver.newton_dx_tol` (`h |Δu|`, m; rad
-    ///   for the rotations);
+    ///   last increment moved no point of the net by more than `solver.newton_dx_tol` (m; rad for
+    ///   the bodies' rotations): `h max_k w_k |Δu_k|`, a slope weighted by the reach of its shape
+    ///   function ([`increment_reach`]);
     /// - after a step with a fresh matrix the residual 2-norm must fall (Armijo,
     ///   `|r(u - α Δ)| ≤ (1 - 1e-4 α) |r(u)|`), else `α` is halved (down to 1/32): the
     ///   tension-only net law and the contact switch make full Newton cycle otherwise;
@@ -1083,7 +1089,7 @@ impl Plant {
                     }
                 }
             }
-            last_dx = h * inf_norm(&delta);
+            last_dx = h * weighted_inf_norm(&delta, &self.increment_reach);
             if trace {
                 let (j, d) = largest_entry(&delta);
                 eprintln!("  increment max {d:.3e} at {j} (fresh {refactor})");
@@ -1669,6 +1675,53 @@ fn largest_entry(v: &[f64]) -> (usize, f64) {
 }
 
 /// Largest absolute entry; infinite if any entry is not finite (f64::max would drop a NaN).
+/// `max_k |v_k| w_k`, infinite if any `v_k` is not finite.
+fn weighted_inf_norm(v: &[f64], w: &[f64]) -> f64 {
+    v.iter().zip(w).fold(0.0f64, |m, (r, w)| {
+        if r.is_finite() {
+            m.max(r.abs() * w)
+        } else {
+            f64::INFINITY
+        }
+    })
+}
+
+/// Peak of the cubic Hermite slope shape function `ξ (1 - ξ)²` over `ξ ∈ [0, 1]` (at `ξ = 1/3`):
+/// a slope change `δ` at a node moves a point of an element of side `a` by at most
+/// `SLOPE_REACH a |δ|` along that side.
+pub const SLOPE_REACH: f64 = 4.0 / 27.0;
+
+/// The increment test's weight per unknown: 1 for a free position slot (m per m), for a free
+/// slope slot `r_x` (`r_y`) [`SLOPE_REACH`] times the longest side `a` (`b`) of the elements
+/// at its node (m per unit slope), 1 for the bodies' velocities and angular velocities (m, rad).
+///
+/// So `h max_k w_k |Δu_k| <= newton_dx_tol` says that the last Newton increment moved no point
+/// of the net by more than `newton_dx_tol` metres. Measured as metres, a slope was held
+/// `1 / (SLOPE_REACH a)` times tighter than a position: 3.4x at 2 m, 6.8x at 1 m, 13.5x at
+/// 0.5 m, where 36 % of the residual evaluations served that test alone (session 11).
+fn increment_reach(mesh: &Mesh, attach: &Attachment) -> Vec<f64> {
+    // Longest element side along each slope direction, per node.
+    let mut side = vec![[0.0f64; 2]; mesh.reference.len()];
+    for e in &mesh.elements {
+        let t = &mesh.tables[e.table];
+        for &k in &e.nodes {
+            side[k][0] = side[k][0].max(t.a);
+            side[k][1] = side[k][1].max(t.b);
+        }
+    }
+    let mut reach = vec![1.0; 3 * attach.n_free + 12];
+    for (slot, role) in attach.roles.iter().enumerate() {
+        if let SlotRole::Free(k) = *role {
+            let w = match slot % 3 {
+                0 => 1.0,
+                d => SLOPE_REACH * side[slot / 3][d - 1],
+            };
+            reach[3 * k..3 * k + 3].fill(w);
+        }
+    }
+    reach
+}
+
 fn inf_norm(v: &[f64]) -> f64 {
     v.iter().fold(0.0f64, |m, r| {
         if r.is_finite() {
