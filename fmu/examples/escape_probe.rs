@@ -1,7 +1,8 @@
 //! Diagnostic: the escape scenario with the PD loop of tests/plant_escape.rs; saves the plant
 //! state at T_SAVE to STATE_FILE, or (LOAD=1) resumes from it, in communication steps of DT
 //! (s, 0.05) up to T_END. Parameters: ES, NB, SHEAR, SB, CF, BETA (net.rayleigh_beta), VS, MU, KC (contact.stiffness), EXP (contact.exponent), RE, RI, NT, DXT
-//! (newton_dx_tol), MI, AD (anderson_depth), H, TH (threads). T_STOP: after loading, one `step_to(T_STOP)` (the start
+//! (newton_dx_tol), MI, AD (anderson_depth), H, TH (threads), MEMBER (the bench's roundoff
+//! ensemble member: target speed x (1 + (MEMBER - 1) 1e-9)). T_STOP: after loading, one `step_to(T_STOP)` (the start
 //! of a failing internal step) and the state there. At the end (CMP_H overrides the step they
 //! use): FD=1 checks the Newton matrix's columns against finite differences, NEWTON_CMP=1 runs
 //! full Newton with the analytic and the finite-difference matrix, NEWTON_PATH=1 replays the
@@ -57,6 +58,12 @@ fn main() {
     }
     if let Some(v) = env("MI") {
         p.solver.max_newton_iter = v as usize;
+    }
+    if let Some(member) = env("MEMBER") {
+        // The bench's and the roundoff sweep's ensemble member: the target's speed x
+        // (1 + (member - 1) 1e-9).
+        let shift = 1.0 + (member.max(1.0) - 1.0) * 1e-9;
+        p.target.v0 = p.target.v0.map(|v| v * shift);
     }
     let file = std::env::var("STATE_FILE").unwrap_or("/tmp/escape_state.bin".into());
     let mut plant = Plant::new(p).unwrap();
