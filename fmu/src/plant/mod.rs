@@ -1674,8 +1674,7 @@ fn largest_entry(v: &[f64]) -> (usize, f64) {
     )
 }
 
-/// Largest absolute entry; infinite if any entry is not finite (f64::max would drop a NaN).
-/// `max_k |v_k| w_k`, infinite if any `v_k` is not finite.
+/// `max_k |v_k| w_k`; infinite if any `v_k` is not finite.
 fn weighted_inf_norm(v: &[f64], w: &[f64]) -> f64 {
     v.iter().zip(w).fold(0.0f64, |m, (r, w)| {
         if r.is_finite() {
@@ -1722,6 +1721,7 @@ fn increment_reach(mesh: &Mesh, attach: &Attachment) -> Vec<f64> {
     reach
 }
 
+/// Largest absolute entry; infinite if any entry is not finite (f64::max would drop a NaN).
 fn inf_norm(v: &[f64]) -> f64 {
     v.iter().fold(0.0f64, |m, r| {
         if r.is_finite() {
