@@ -460,7 +460,7 @@ impl Plant {
             increment_reach: Vec::new(),
         };
         plant.element_pattern = Arc::new(plant.element_keys());
-        plant.increment_reach = increment_reach(&plant.mesh, &plant.attach);
+        plant.increment_reach = increment_reach(&plant.mesh, &plant.attach, plant.unknowns());
         plant.write_vtk()?;
         Ok(plant)
     }
@@ -1674,15 +1674,9 @@ fn largest_entry(v: &[f64]) -> (usize, f64) {
     )
 }
 
-/// `max_k |v_k| w_k`; infinite if any `v_k` is not finite.
+/// `max_k |v_k| w_k` for positive weights `w`; infinite if any `v_k` is not finite.
 fn weighted_inf_norm(v: &[f64], w: &[f64]) -> f64 {
-    v.iter().zip(w).fold(0.0f64, |m, (r, w)| {
-        if r.is_finite() {
-            m.max(r.abs() * w)
-        } else {
-            f64::INFINITY
-        }
-    })
+    largest_magnitude(v.iter().zip(w).map(|(r, w)| r * w))
 }
 
 /// Peak of the cubic Hermite slope shape function `ξ (1 - ξ)²` over `ξ ∈ [0, 1]` (at `ξ = 1/3`):
@@ -1698,7 +1692,7 @@ pub const SLOPE_REACH: f64 = 4.0 / 27.0;
 /// of the net by more than `newton_dx_tol` metres. Measured as metres, a slope was held
 /// `1 / (SLOPE_REACH a)` times tighter than a position: 3.4x at 2 m, 6.8x at 1 m, 13.5x at
 /// 0.5 m, where 36 % of the residual evaluations served that test alone (session 11).
-fn increment_reach(mesh: &Mesh, attach: &Attachment) -> Vec<f64> {
+fn increment_reach(mesh: &Mesh, attach: &Attachment, unknowns: usize) -> Vec<f64> {
     // Longest element side along each slope direction, per node.
     let mut side = vec![[0.0f64; 2]; mesh.reference.len()];
     for e in &mesh.elements {
@@ -1708,7 +1702,7 @@ fn increment_reach(mesh: &Mesh, attach: &Attachment) -> Vec<f64> {
             side[k][1] = side[k][1].max(t.b);
         }
     }
-    let mut reach = vec![1.0; 3 * attach.n_free + 12];
+    let mut reach = vec![1.0; unknowns];
     for (slot, role) in attach.roles.iter().enumerate() {
         if let SlotRole::Free(k) = *role {
             let w = match slot % 3 {
@@ -1723,7 +1717,12 @@ fn increment_reach(mesh: &Mesh, attach: &Attachment) -> Vec<f64> {
 
 /// Largest absolute entry; infinite if any entry is not finite (f64::max would drop a NaN).
 fn inf_norm(v: &[f64]) -> f64 {
-    v.iter().fold(0.0f64, |m, r| {
+    largest_magnitude(v.iter().copied())
+}
+
+/// Largest `|x|` of `values`; infinite if any is not finite.
+fn largest_magnitude(values: impl Iterator<Item = f64>) -> f64 {
+    values.fold(0.0f64, |m, r| {
         if r.is_finite() {
             m.max(r.abs())
         } else {
