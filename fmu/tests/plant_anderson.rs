@@ -35,9 +35,10 @@ fn mixing_reaches_the_plain_solution_in_fewer_iterations() {
     // itself moves the end state by 3.8e-12 m/s and 1.0e-11 m with the former ramp, by 7.8e-11
     // m/s and 2.4e-9 m with the smoothstep. Since session 11's stopping rules (no backtracking
     // or refactorising on the residual's noise once its test is met; one matrix across step
-    // lengths that differ by roundoff) the runs part by 2.7e-10 m/s and 8.0e-9 m, 672
-    // iterations against 453. A solver that converged to a different solution would miss by
-    // the change itself.
+    // lengths that differ by roundoff) the runs parted by 2.7e-10 m/s and 8.0e-9 m; since
+    // session 12's slope-weighted increment test by 4.0e-10 m/s and 1.2e-8 m, 654 iterations
+    // against 444. A solver that converged to a different solution would miss by the change
+    // itself.
     let dv = (a.target.v - b.target.v).norm();
     let change = (a.target.v - nalgebra::Vector3::new(0.5, 0.0, 0.0)).norm();
     let dx =
