@@ -48,10 +48,13 @@ struct Segment {
     wall: f64,
     /// CPU time, all threads (s).
     cpu: f64,
-    /// Internal steps, Newton iterations and factorisations.
+    /// Internal steps, Newton iterations and factorisations (of completed steps).
     steps: u64,
     newton: u64,
     lu: u64,
+    /// Newton iterations and factorisations of failed step attempts.
+    rejected_newton: u64,
+    rejected_lu: u64,
 }
 
 impl Segment {
@@ -64,6 +67,8 @@ impl Segment {
         self.steps += s1.steps - s0.steps;
         self.newton += s1.newton_iterations - s0.newton_iterations;
         self.lu += s1.factorisations - s0.factorisations;
+        self.rejected_newton += s1.rejected_iterations - s0.rejected_iterations;
+        self.rejected_lu += s1.rejected_factorisations - s0.rejected_factorisations;
     }
 }
 
@@ -171,7 +176,7 @@ fn main() {
             cpus.push(cpu);
             let st = plant.stats();
             println!(
-                "escape 20 s, mesh {size} m ({} net DOF, compression fraction {}), run {run} of {repeat}{}: wall {wall:.1} s, CPU {cpu:.1} s ({} threads), real-time factor {:.3} (sim/wall), steps {}, newton {}, LU {}, retries {}{}",
+                "escape 20 s, mesh {size} m ({} net DOF, compression fraction {}), run {run} of {repeat}{}: wall {wall:.1} s, CPU {cpu:.1} s ({} threads), real-time factor {:.3} (sim/wall), steps {}, newton {}, LU {}, retries {} (their newton {}, LU {}){}",
                 plant.mesh().dof_count(),
                 plant.params.net.compression_fraction,
                 ensemble.map(|m| format!(" (ensemble member {})", m + run - 1)).unwrap_or_default(),
@@ -181,13 +186,15 @@ fn main() {
                 st.newton_iterations,
                 st.factorisations,
                 st.retries,
+                st.rejected_iterations,
+                st.rejected_factorisations,
                 failed.map(|e| format!(", STOPPED at {:.2} s: {e}", plant.time())).unwrap_or_default()
             );
-            println!("  segment                         sim s   wall s   CPU s  wall/sim   steps  newton/step  LU/step");
+            println!("  segment                         sim s   wall s   CPU s  wall/sim   steps  newton/step  LU/step  rejected newton/step  LU/step");
             for (name, g) in SEGMENT_NAMES.iter().zip(&segments) {
                 if g.steps > 0 {
                     println!(
-                        "  {name:<30} {:>6.2} {:>8.1} {:>7.1} {:>9.2} {:>7} {:>12.2} {:>8.2}",
+                        "  {name:<30} {:>6.2} {:>8.1} {:>7.1} {:>9.2} {:>7} {:>12.2} {:>8.2} {:>21.2} {:>8.2}",
                         g.sim,
                         g.wall,
                         g.cpu,
@@ -195,6 +202,8 @@ fn main() {
                         g.steps,
                         g.newton as f64 / g.steps as f64,
                         g.lu as f64 / g.steps as f64,
+                        g.rejected_newton as f64 / g.steps as f64,
+                        g.rejected_lu as f64 / g.steps as f64,
                     );
                 }
             }

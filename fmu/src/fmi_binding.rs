@@ -301,6 +301,7 @@ pub static REAL_PARAMETERS: &[RealParameter] = &[
     real!("solver.step", "s", 0.0, 0.1, true, "internal step h of the coupled implicit integrator (the last one of a communication step is shortened to land on it)", scalar plant.solver.step),
     real!("solver.rho_inf", "", 0.0, 1.0, false, "spectral radius at infinite frequency rho_inf of the theta-method (theta = 1 / (1 + rho_inf); 1 = midpoint rule)", scalar plant.solver.rho_inf),
     real!("solver.newton_tol", "", 0.0, INF, true, "Newton tolerance on the scaled residual", scalar plant.solver.newton_tol),
+    real!("solver.newton_dx_tol", "m", 0.0, INF, true, "Newton increment tolerance: the last correction may move no point of the net by more than this (rad for the bodies' rotations)", scalar plant.solver.newton_dx_tol),
     real!("vtk_interval", "s", 0.0, INF, false, "interval between ParaView frames written to vtk_dir", scalar plant.vtk.interval),
 ];
 
@@ -553,6 +554,16 @@ pub static INTEGER_OUTPUTS: &[IntegerOutput] = &[
         name: "solver.step_retries",
         description: "failed internal steps retried with a halved step since t = 0 (cumulative)",
         value: |p| saturate64(p.stats().retries),
+    },
+    IntegerOutput {
+        name: "solver.rejected_iterations",
+        description: "Newton iterations spent in failed step attempts since t = 0, discarded with them (cumulative; not in solver.newton_iterations)",
+        value: |p| saturate64(p.stats().rejected_iterations),
+    },
+    IntegerOutput {
+        name: "solver.rejected_factorizations",
+        description: "LU factorisations spent in failed step attempts since t = 0 (cumulative; not in solver.factorizations)",
+        value: |p| saturate64(p.stats().rejected_factorisations),
     },
     IntegerOutput {
         name: "solver.steps",
@@ -1101,6 +1112,8 @@ mod tests {
             ("solver.newton_iterations", 1),
             ("solver.factorizations", 1),
             ("solver.step_retries", 1),
+            ("solver.rejected_iterations", 1),
+            ("solver.rejected_factorizations", 1),
             ("solver.steps", 1),
             ("rods.angle", 1),
         ] {
@@ -1388,6 +1401,35 @@ mod tests {
             }
             o => panic!("expected a discard, got {o:?}"),
         }
+    }
+
+    /// A step that cannot converge spends exactly `max_newton_iter` residual evaluations in
+    /// each of its `max_step_halvings + 1` attempts; all of them are counted as rejected work
+    /// (`solver.rejected_iterations`, at least one factorisation per halved attempt, which has
+    /// no matrix of its length) and none as completed steps' iterations.
+    #[test]
+    fn failed_attempts_count_as_rejected_work() {
+        let mut m = model();
+        m.exit_initialization().unwrap();
+        run(&mut m, 0.0, 0.02, 0.01);
+        let int = |m: &NetPocket, name: &str| m.get_integer(vr_of(name)).unwrap();
+        let done = int(&m, "solver.newton_iterations");
+        assert!(done > 0);
+        assert_eq!(int(&m, "solver.rejected_iterations"), 0);
+        assert_eq!(int(&m, "solver.rejected_factorizations"), 0);
+        set(&mut m, "solver.newton_tol", 1e-300);
+        set(&mut m, "solver.newton_dx_tol", 1e-300);
+        set_int(&mut m, "solver.max_newton_iter", 7);
+        set_int(&mut m, "solver.max_step_halvings", 2);
+        assert!(matches!(m.do_step(0.02, 0.01), StepOutcome::Discard { .. }));
+        assert_eq!(int(&m, "solver.newton_iterations"), done);
+        assert_eq!(int(&m, "solver.step_retries"), 2);
+        assert_eq!(int(&m, "solver.rejected_iterations"), 3 * 7);
+        let lu = int(&m, "solver.rejected_factorizations");
+        assert!((2..=3 * 7).contains(&lu), "{lu} rejected factorisations");
+        let st = m.plant().unwrap().stats();
+        assert_eq!(st.rejected_iterations, 21);
+        assert_eq!(st.rejected_factorisations, lu as u64);
     }
 
     /// Serialise at 0.1 s, run on to 0.2 s; the state restored into a fresh instance (plant

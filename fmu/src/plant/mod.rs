@@ -136,6 +136,11 @@ pub struct SolverStats {
     pub factorisations: u64,
     /// Failed step attempts that were retried smaller.
     pub retries: u64,
+    /// Newton iterations (residual evaluations) spent in failed step attempts, discarded with
+    /// them: work on top of `newton_iterations`, which counts completed steps only.
+    pub rejected_iterations: u64,
+    /// Factorisations spent in failed step attempts (on top of `factorisations`).
+    pub rejected_factorisations: u64,
     /// Newton iterations of the last step.
     pub last_iterations: u64,
     /// Residual norm at the end of the last step (N s).
@@ -280,6 +285,24 @@ struct NewtonBase {
     alpha: f64,
     /// Whether `delta` came from a matrix built at `u` (full Newton).
     fresh: bool,
+    /// The step's contact approach speeds as they stood at `u`.
+    memory: Vec<f64>,
+}
+
+impl NewtonBase {
+    /// Newton's iterate back on its last step, `u - alpha delta` (`alpha` 0: the base itself),
+    /// and the contact approach speeds back to the base's: the points a rejected iterate found
+    /// inside the target for the first time are forgotten with it. Without this, a wild iterate
+    /// (a reused matrix's step after the contact set changed went 1.6 m deep) froze approach
+    /// speeds of its own for the rest of the step; on the 2 m escape scenario's 7.5-8.5 s window
+    /// that made 16 more attempts fail (51 against 35, and 5,100 against 3,500 iterations
+    /// spent in failed attempts).
+    fn retreat(&self, alpha: f64, u: &mut [f64], memory: &mut [f64]) {
+        for ((ui, bi), d) in u.iter_mut().zip(&self.u).zip(&self.delta) {
+            *ui = bi - alpha * d;
+        }
+        memory.copy_from_slice(&self.memory);
+    }
 }
 
 /// Cost of one factorisation in residual evaluations, as the refactorisation rule counts it
@@ -619,7 +642,8 @@ impl Plant {
             let mut last_err = String::new();
             let mut done = false;
             for attempt in 0..=self.params.solver.max_step_halvings {
-                match self.try_step(h) {
+                let mut work = AttemptWork::default();
+                match self.try_step(h, &mut work) {
                     Ok((end, outputs, iterations, factorisations, residual, jacobian)) => {
                         let exact_end = h == remaining;
                         self.jacobian = jacobian;
@@ -636,6 +660,8 @@ impl Plant {
                     }
                     Err(e) => {
                         last_err = e;
+                        self.stats.rejected_iterations += work.iterations;
+                        self.stats.rejected_factorisations += work.factorisations;
                         if attempt < self.params.solver.max_step_halvings {
                             self.stats.retries += 1;
                             h *= 0.5;
@@ -890,13 +916,17 @@ impl Plant {
     ///   within its tolerance (on the fine meshes at its roundoff floor) and its rises are
     ///   noise: the current matrix iterates on without backtracking or refactorising. On the 0.5 m mesh's free flight (0-0.3 s) that test had
     ///   drawn 62 of 74 factorisations and 44 % of the residual evaluations.
+    ///
+    /// `work` counts the attempt's residual evaluations and factorisations as they are spent, so
+    /// that a failed attempt's cost is known too.
     #[allow(clippy::type_complexity)]
     fn try_step(
         &self,
         h: f64,
+        work: &mut AttemptWork,
     ) -> Result<(PlantState, StepOutputs, u64, u64, f64, Option<Jacobian>), String> {
         let mut parts = self.matrix.take();
-        let result = self.newton_step(h, &mut parts);
+        let result = self.newton_step(h, &mut parts, work);
         self.matrix.keep(parts);
         result
     }
@@ -907,6 +937,7 @@ impl Plant {
         &self,
         h: f64,
         parts: &mut MatrixParts,
+        work: &mut AttemptWork,
     ) -> Result<(PlantState, StepOutputs, u64, u64, f64, Option<Jacobian>), String> {
         let s0 = &self.state;
         let n = self.unknowns();
@@ -943,6 +974,7 @@ impl Plant {
         let mut mixing = Anderson::new(self.params.solver.anderson_depth);
         let trace = std::env::var_os("NETPOCKET_TRACE").is_some();
         for iter in 0..self.params.solver.max_newton_iter {
+            work.iterations = iter as u64 + 1;
             let clock = std::time::Instant::now();
             let ev = self.evaluate(s0, h, &u, &mut memory, None);
             let inf = inf_norm(&ev.residual);
@@ -995,15 +1027,13 @@ impl Plant {
                 if b.fresh && !sufficient && b.alpha > ALPHA_MIN {
                     // Backtrack along the full-Newton direction.
                     b.alpha *= 0.5;
-                    for ((ui, bi), d) in u.iter_mut().zip(&b.u).zip(&b.delta) {
-                        *ui = bi - b.alpha * d;
-                    }
+                    b.retreat(b.alpha, &mut u, &mut memory);
                     last_dx = f64::INFINITY;
                     continue;
                 }
                 if !b.fresh && !decreased {
                     // The reused matrix made it worse: back to the previous iterate, fresh matrix.
-                    u.copy_from_slice(&b.u);
+                    b.retreat(0.0, &mut u, &mut memory);
                     refactor = true;
                     if trace {
                         eprintln!("  refactor (worse): {} iterates mixed", mixing.len());
@@ -1054,6 +1084,7 @@ impl Plant {
                     },
                 });
                 factorisations += 1;
+                work.factorisations = factorisations;
                 if trace {
                     eprintln!(
                         "  factor {:?} (assembly {assembled:?}) values {} triplets {}",
@@ -1101,6 +1132,7 @@ impl Plant {
                 inf: inf_b,
                 alpha: 1.0,
                 fresh: refactor,
+                memory: memory.clone(),
             });
         }
         Err(format!(
@@ -1509,6 +1541,8 @@ impl Plant {
             st.factorisations,
             st.retries,
             st.last_iterations,
+            st.rejected_iterations,
+            st.rejected_factorisations,
         ] {
             w.u64(x);
         }
@@ -1564,6 +1598,8 @@ impl Plant {
             factorisations: r.u64("stats")?,
             retries: r.u64("stats")?,
             last_iterations: r.u64("stats")?,
+            rejected_iterations: r.u64("stats")?,
+            rejected_factorisations: r.u64("stats")?,
             last_residual: r.f64("stats")?,
         };
         let outputs = StepOutputs {
@@ -1656,8 +1692,15 @@ fn read_dynamic(r: &mut StateReader, dofs: usize, points: usize) -> Result<Plant
     })
 }
 
-/// Version of the byte layout of [`Plant::write_state`].
-pub const STATE_VERSION: u64 = 2;
+/// The residual evaluations and factorisations one step attempt has spent so far.
+#[derive(Debug, Default)]
+struct AttemptWork {
+    iterations: u64,
+    factorisations: u64,
+}
+
+/// Version of the byte layout of [`Plant::write_state`] (3: the rejected attempts' counts).
+pub const STATE_VERSION: u64 = 3;
 
 /// The index and magnitude of the entry of `v` largest in magnitude (the first of equals;
 /// `(0, 0)` for an empty or all-zero `v`), for the solver's trace.
@@ -1977,5 +2020,33 @@ impl Plant {
             self.write_vtk()?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A retreat puts the iterate on the base's line and forgets what a rejected iterate wrote
+    /// into the approach speeds.
+    #[test]
+    fn retreat_restores_the_iterate_line_and_the_contact_memory() {
+        let base = NewtonBase {
+            u: vec![1.0, 2.0, 3.0],
+            delta: vec![0.5, -1.0, 2.0],
+            l2: 1.0,
+            inf: 1.0,
+            alpha: 1.0,
+            fresh: true,
+            memory: vec![0.0, 0.3, 0.0, 0.0],
+        };
+        // The rejected iterate and the speeds it froze (two points met for the first time).
+        let mut u = vec![9.0, 9.0, 9.0];
+        let mut memory = vec![1e-3, 0.3, 0.0, 7e3];
+        base.retreat(0.25, &mut u, &mut memory);
+        assert_eq!(u, vec![1.0 - 0.125, 2.0 + 0.25, 3.0 - 0.5]);
+        assert_eq!(memory, base.memory);
+        base.retreat(0.0, &mut u, &mut memory);
+        assert_eq!(u, base.u);
     }
 }

@@ -7,7 +7,8 @@
 //! momentum is untouched). The approach speed `v0` of each point is remembered from its first
 //! touch until it separates (state of the FMU). Within a step it is frozen at the first Newton
 //! iterate that finds the point inside the target (the step's `memory`, seeded with the
-//! committed values): re-reading it from later iterates would make it a hidden function of the
+//! committed values; an iterate Newton rejects, by backtracking or by returning from a reused
+//! matrix's step that raised the residual, takes its entries with it): re-reading it from later iterates would make it a hidden function of the
 //! unknowns that the Newton matrix does not see, and Newton stalls (contact::coupling's finding).
 //! Friction uses the smooth tanh regularisation: the linear one's kink at `|v_t| = v_s` made
 //! full Newton cycle between two iterates when many net points slide at about `v_s`.
