@@ -10,7 +10,9 @@
 //! iterates (LINE_IT, 5) for kinks (see the functions' docs); PRINT_W=1 prints the spacecraft's
 //! rate after every communication step; PRINT_V0=1 the committed approach speeds of the points
 //! in contact every 0.25 s; ALPHA_SCAN=1 scans the first full-Newton step of the next step
-//! (see [`alpha_scan`]).
+//! (see [`alpha_scan`]); TAYLOR=1 measures how far the analytic matrix predicts the residual
+//! along full-Newton steps, which columns are off and where the largest increments sit (see
+//! [`taylor_check`]).
 use netpocket::capture::params::{NetParams, PlantParams};
 use netpocket::capture::state_bytes::StateWriter;
 use netpocket::plant::Plant;
@@ -166,9 +168,10 @@ fn main() {
         }
         if k % 5 == 0 {
             let c = &plant.outputs().contact;
-            println!("t {:5.2} tgt y {:+.4} v {:+.4} sc y {:+.4} pts {} F {:.1} pen {:.2e} face {:.1} wall {:.1?} it {} fac {} retries {}",
+            println!("t {:5.2} tgt y {:+.4} v {:+.4} sc y {:+.4} pts {} F {:.1} pen {:.2e} face {:.1} wall {:.1?} it {} fac {} rejected it {} fac {} retries {}",
                 s.t, s.target.r.y, s.target.v.y, s.sc.r.y, c.points, c.force.norm(), c.max_penetration, plant.outputs().face_force,
-                clock.elapsed(), plant.stats().newton_iterations, plant.stats().factorisations, plant.stats().retries);
+                clock.elapsed(), plant.stats().newton_iterations, plant.stats().factorisations,
+                plant.stats().rejected_iterations, plant.stats().rejected_factorisations, plant.stats().retries);
         }
         if let Some(ts) = t_save {
             if (s.t - ts).abs() < 1e-9 {
@@ -197,6 +200,135 @@ fn main() {
     }
     if std::env::var_os("ALPHA_SCAN").is_some() {
         alpha_scan(&plant);
+    }
+    if std::env::var_os("TAYLOR").is_some() {
+        taylor_check(&plant);
+    }
+}
+
+/// Smoothness of the residual along full-Newton directions (TAYLOR=1): after each of
+/// LINE_IT+4 full-Newton iterations with the analytic matrix, the remainder
+/// `e(a) = |r(u - a d) - (1 - a) r(u)|` for a = 1 .. 1e-4; a smooth residual gives
+/// `e / a^2` constant as `a` falls, a kink `e / a` constant.
+pub fn taylor_check(plant: &Plant) {
+    use nalgebra::DVector;
+    let mut memory = plant.contact_memory();
+    let mut u = plant.newton_start();
+    let its = env("LINE_IT").unwrap_or(5.0) as usize;
+    for it in 0..its + 4 {
+        let r = DVector::from_vec(plant.newton_residual_with_memory(&u, &mut memory));
+        let a = analytic_matrix(plant, &u, &mut memory);
+        let d = a.clone().lu().solve(&r).expect("singular");
+        let lin = (&a * &d - &r).amax() / r.amax();
+        println!(
+            "it {it} |r| {:.3e} at {} |d| {:.3e} at {} linear-solve rel residual {lin:.1e}",
+            r.amax(),
+            r.iamax(),
+            d.amax(),
+            d.iamax()
+        );
+        if it >= its {
+            for k in 0..6 {
+                let al = 10f64.powi(-k);
+                let up: Vec<f64> = u.iter().zip(d.iter()).map(|(x, di)| x - al * di).collect();
+                let ra =
+                    DVector::from_vec(plant.newton_residual_with_memory(&up, &mut memory.clone()));
+                let e = &ra - &r * (1.0 - al);
+                println!(
+                    "   a {al:.0e}: e {:.3e} at {}  e/a {:.3e}  e/a^2 {:.3e}",
+                    e.amax(),
+                    e.iamax(),
+                    e.amax() / al,
+                    e.amax() / (al * al)
+                );
+            }
+        }
+        if it == its + 3 {
+            // Where the largest net increments are: node, vector, and its elements' shape.
+            let mesh = plant.mesh();
+            let x = &plant.state().x;
+            let n_net = u.len() - 12;
+            let mut idx: Vec<usize> = (0..n_net).collect();
+            idx.sort_by(|&p, &q| d[q].abs().total_cmp(&d[p].abs()));
+            for &j in idx.iter().take(6) {
+                let slot = plant.free_slot(j / 3);
+                let node = slot / 3;
+                print!(
+                    "   dof {j}: node {node} vector {} comp {} d {:.3e} x {:?};",
+                    slot % 3,
+                    j % 3,
+                    d[j],
+                    &x[3 * slot..3 * slot + 3]
+                );
+                for (el, me) in mesh.elements.iter().enumerate() {
+                    if !me.nodes.contains(&node) {
+                        continue;
+                    }
+                    let table = &mesh.tables[me.table];
+                    let e = mesh.element_coords(x, el);
+                    let reference = &mesh.element_references[el];
+                    let mut area = f64::MAX;
+                    let mut emin = f64::MAX;
+                    for g in 0..table.gauss.len() {
+                        let (eps, _) =
+                            netpocket::ancf::element::gauss_point_strains(table, reference, &e, g);
+                        let m = &reference.metric[g];
+                        let (xx, yy, xy) =
+                            (2.0 * eps[0] + m[0], 2.0 * eps[1] + m[1], eps[2] + m[2]);
+                        area = area.min(((xx * yy - xy * xy) / (m[0] * m[1] - m[2] * m[2])).sqrt());
+                        emin = emin.min(eps[0]).min(eps[1]);
+                    }
+                    print!(" el {el} area {area:.2e} eps_min {emin:.2e}");
+                }
+                println!();
+            }
+            // Which columns carry the error: (A - FD)_col_j d_j, summed per group of columns.
+            let fd = fd_matrix(plant, &u, &mut memory);
+            let n = u.len();
+            let groups = [
+                ("net", 0, n - 12),
+                ("sc v", n - 12, n - 9),
+                ("sc w", n - 9, n - 6),
+                ("target v", n - 6, n - 3),
+                ("target w", n - 3, n),
+            ];
+            for (name, c0, c1) in groups {
+                let mut c = DVector::<f64>::zeros(n);
+                for j in c0..c1 {
+                    for i in 0..n {
+                        c[i] += (a[(i, j)] - fd[(i, j)]) * d[j];
+                    }
+                }
+                println!(
+                    "   columns {name}: (A - FD) d largest {:.3e} at row {}",
+                    c.amax(),
+                    c.iamax()
+                );
+            }
+            let mut per_col: Vec<(f64, usize)> = (0..n)
+                .map(|j| {
+                    let m = (0..n).fold(0.0f64, |m, i| {
+                        m.max(((a[(i, j)] - fd[(i, j)]) * d[j]).abs())
+                    });
+                    (m, j)
+                })
+                .collect();
+            per_col.sort_by(|x, y| y.0.partial_cmp(&x.0).unwrap());
+            for &(m, j) in per_col.iter().take(10) {
+                let i = (0..n)
+                    .max_by(|&x, &y| {
+                        (a[(x, j)] - fd[(x, j)])
+                            .abs()
+                            .partial_cmp(&(a[(y, j)] - fd[(y, j)]).abs())
+                            .unwrap()
+                    })
+                    .unwrap();
+                println!("   col {j}: |(A-FD) d_j| {m:.3e}, d_j {:.3e}; worst row {i}: A {:.6e} FD {:.6e}", d[j], a[(i, j)], fd[(i, j)]);
+            }
+        }
+        for (ui, di) in u.iter_mut().zip(d.iter()) {
+            *ui -= di;
+        }
     }
 }
 

@@ -22,7 +22,13 @@
 //! [`PlateMaterial::membrane_tangent_rate`]): on the net's slack/taut switch the tangent changes
 //! a thousandfold within 1e-3 of strain, and without that term the plant's Jacobian was 10-30 %
 //! off on slack elements and Newton converged only linearly. Dropped: the change of the strain
-//! rate `B_m(e) e_dot` with `e` at fixed `e_dot` (relative size `beta |r_x dot|`, about 1e-4).
+//! rate `B_m(e) e_dot` with `e` at fixed `e_dot`, `beta B_mᵀ C (∂eps_dot/∂e)` (relative size
+//! `beta |ṙ_x|`: about 1e-4 in free flight, but up to 13 % of single entries at the crumpled
+//! mouth rim of the 2 m capture, whose slopes turn at several 1/s). It is not symmetric, so
+//! with it the net block takes LU instead of Cholesky. Measured with it (session 13, 2 m
+//! escape scenario, one thread): the 7.5-8.5 s capture window 7,308 iterations and 1,930
+//! factorisations against 7,296 and 1,922 without, the 3-4 s free flight 2.6 s against 2.2 s.
+//! So it stays out.
 
 use super::error::AncfError;
 use super::material::PlateMaterial;
