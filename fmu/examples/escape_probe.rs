@@ -206,10 +206,12 @@ fn main() {
     }
 }
 
-/// Smoothness of the residual along full-Newton directions (TAYLOR=1): after each of
-/// LINE_IT+4 full-Newton iterations with the analytic matrix, the remainder
-/// `e(a) = |r(u - a d) - (1 - a) r(u)|` for a = 1 .. 1e-4; a smooth residual gives
-/// `e / a^2` constant as `a` falls, a kink `e / a` constant.
+/// Smoothness of the residual along full-Newton directions (TAYLOR=1): full Newton with the
+/// analytic matrix from the next step's start; at iterations LINE_IT (5) to LINE_IT + 3 the
+/// remainder `e(a) = |r(u - a d) - (1 - a) r(u)|` for a = 1 .. 1e-5 (a smooth residual and an
+/// exact matrix give `e / a^2` constant as `a` falls; a kink or a matrix error, `e / a`); at the
+/// last, the nodes of the largest increments with their elements' shape, and the columns where
+/// the matrix times the increment differs from central differences.
 pub fn taylor_check(plant: &Plant) {
     use nalgebra::DVector;
     let mut memory = plant.contact_memory();
@@ -261,24 +263,10 @@ pub fn taylor_check(plant: &Plant) {
                     &x[3 * slot..3 * slot + 3]
                 );
                 for (el, me) in mesh.elements.iter().enumerate() {
-                    if !me.nodes.contains(&node) {
-                        continue;
+                    if me.nodes.contains(&node) {
+                        let (area, eps_min, _, _) = element_shape(plant, el);
+                        print!(" el {el} area {area:.2e} eps_min {eps_min:.2e}");
                     }
-                    let table = &mesh.tables[me.table];
-                    let e = mesh.element_coords(x, el);
-                    let reference = &mesh.element_references[el];
-                    let mut area = f64::MAX;
-                    let mut emin = f64::MAX;
-                    for g in 0..table.gauss.len() {
-                        let (eps, _) =
-                            netpocket::ancf::element::gauss_point_strains(table, reference, &e, g);
-                        let m = &reference.metric[g];
-                        let (xx, yy, xy) =
-                            (2.0 * eps[0] + m[0], 2.0 * eps[1] + m[1], eps[2] + m[2]);
-                        area = area.min(((xx * yy - xy * xy) / (m[0] * m[1] - m[2] * m[2])).sqrt());
-                        emin = emin.min(eps[0]).min(eps[1]);
-                    }
-                    print!(" el {el} area {area:.2e} eps_min {emin:.2e}");
                 }
                 println!();
             }
@@ -336,27 +324,12 @@ pub fn taylor_check(plant: &Plant) {
 /// largest |curvature| over its Gauss points at the current state (ELEMENTS=1): the ten most
 /// collapsed elements.
 fn element_extremes(plant: &Plant) {
-    let mesh = plant.mesh();
-    let x = &plant.state().x;
-    let mut rows = Vec::new();
-    for el in 0..mesh.elements.len() {
-        let table = &mesh.tables[mesh.elements[el].table];
-        let e = mesh.element_coords(x, el);
-        let (mut eps_max, mut eps_min, mut kap) = (f64::MIN, f64::MAX, 0.0f64);
-        let mut area = f64::MAX;
-        for g in 0..table.gauss.len() {
-            let reference = &mesh.element_references[el];
-            let (eps, k) = netpocket::ancf::element::gauss_point_strains(table, reference, &e, g);
-            // |r_x x r_y| over its reference value, from the metric.
-            let m = &reference.metric[g];
-            let (xx, yy, xy) = (2.0 * eps[0] + m[0], 2.0 * eps[1] + m[1], eps[2] + m[2]);
-            area = area.min(((xx * yy - xy * xy) / (m[0] * m[1] - m[2] * m[2])).sqrt());
-            eps_max = eps_max.max(eps[0]).max(eps[1]);
-            eps_min = eps_min.min(eps[0]).min(eps[1]);
-            kap = kap.max(k.iter().fold(0.0f64, |m, v| m.max(v.abs())));
-        }
-        rows.push((area, el, eps_min, eps_max, kap));
-    }
+    let mut rows: Vec<_> = (0..plant.mesh().elements.len())
+        .map(|el| {
+            let (area, eps_min, eps_max, kap) = element_shape(plant, el);
+            (area, el, eps_min, eps_max, kap)
+        })
+        .collect();
     rows.sort_by(|a, b| a.0.total_cmp(&b.0));
     for r in rows.iter().take(10) {
         println!(
@@ -364,6 +337,28 @@ fn element_extremes(plant: &Plant) {
             r.1, r.0, r.2, r.3, r.4
         );
     }
+}
+
+/// Element `el` at the current state, over its Gauss points: the smallest area ratio
+/// `|r_x x r_y| / |r0_x x r0_y|`, the smallest and largest thread strain and the largest
+/// |curvature| (1/m).
+fn element_shape(plant: &Plant, el: usize) -> (f64, f64, f64, f64) {
+    let mesh = plant.mesh();
+    let table = &mesh.tables[mesh.elements[el].table];
+    let reference = &mesh.element_references[el];
+    let e = mesh.element_coords(&plant.state().x, el);
+    let (mut area, mut eps_min, mut eps_max, mut kap) = (f64::MAX, f64::MAX, f64::MIN, 0.0f64);
+    for g in 0..table.gauss.len() {
+        let (eps, k) = netpocket::ancf::element::gauss_point_strains(table, reference, &e, g);
+        // |r_x x r_y| over its reference value, from the metric.
+        let m = &reference.metric[g];
+        let (xx, yy, xy) = (2.0 * eps[0] + m[0], 2.0 * eps[1] + m[1], eps[2] + m[2]);
+        area = area.min(((xx * yy - xy * xy) / (m[0] * m[1] - m[2] * m[2])).sqrt());
+        eps_min = eps_min.min(eps[0]).min(eps[1]);
+        eps_max = eps_max.max(eps[0]).max(eps[1]);
+        kap = kap.max(k.iter().fold(0.0f64, |m, v| m.max(v.abs())));
+    }
+    (area, eps_min, eps_max, kap)
 }
 
 /// The plant of a serialized NetPocket FMU state (its guid read from the bytes themselves).
