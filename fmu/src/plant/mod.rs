@@ -966,7 +966,6 @@ impl Plant {
             .filter(|j| (j.origin.h - h).abs() <= SAME_STEP * h)
             .cloned();
         let mut factor: Option<Arc<Factorised>> = current.as_ref().map(|j| j.factor.clone());
-        let mut factorisations = 0;
         let mut base: Option<NewtonBase> = None;
         let mut last_dx = f64::INFINITY;
         let mut last = (f64::INFINITY, f64::INFINITY);
@@ -1009,7 +1008,7 @@ impl Plant {
                     ev.end,
                     ev.outputs,
                     iter as u64,
-                    factorisations,
+                    work.factorisations,
                     inf,
                     current,
                 ));
@@ -1083,8 +1082,7 @@ impl Plant {
                         memory: memory.clone(),
                     },
                 });
-                factorisations += 1;
-                work.factorisations = factorisations;
+                work.factorisations += 1;
                 if trace {
                     eprintln!(
                         "  factor {:?} (assembly {assembled:?}) values {} triplets {}",
