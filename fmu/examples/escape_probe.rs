@@ -5,7 +5,9 @@
 //! ensemble member: target speed x (1 + (MEMBER - 1) 1e-9)). T_STOP: after loading, one `step_to(T_STOP)` (the start
 //! of a failing internal step) and the state there. At the end (CMP_H overrides the step they
 //! use): FD=1 checks the Newton matrix's columns against finite differences, NEWTON_CMP=1 runs
-//! full Newton with the analytic and the finite-difference matrix, NEWTON_PATH=1 replays the
+//! full Newton with the analytic and the finite-difference matrix (CMP_IT iterations, 12; with
+//! REGIMES=1 it also names the Gauss points whose thread-law regime changed between iterates,
+//! see [`regime_changes`]), NEWTON_PATH=1 replays the
 //! solver's reuse-then-refactor path, LINE=1 samples the residual between two full-Newton
 //! iterates (LINE_IT, 5) for kinks (see the functions' docs); PRINT_W=1 prints the spacecraft's
 //! rate after every communication step; PRINT_V0=1 the committed approach speeds of the points
@@ -537,9 +539,13 @@ pub fn newton_compare(plant: &Plant) {
     for (name, use_fd) in [("analytic", false), ("fd", true)] {
         let mut memory = plant.contact_memory();
         let mut u = plant.newton_start();
-        for it in 0..12 {
+        let mut prev_regimes: Vec<[u8; 2]> = Vec::new();
+        for it in 0..env("CMP_IT").unwrap_or(12.0) as usize {
             let r = DVector::from_vec(plant.newton_residual_with_memory(&u, &mut memory));
             println!("{name} it {it} |r| {:.3e} at {}", r.amax(), r.iamax());
+            if std::env::var_os("REGIMES").is_some() {
+                regime_changes(plant, &u, &mut prev_regimes);
+            }
             let a = if use_fd {
                 fd_matrix(plant, &u, &mut memory)
             } else {
@@ -551,6 +557,50 @@ pub fn newton_compare(plant: &Plant) {
             }
         }
     }
+}
+
+/// The thread law's regime of both directions at every Gauss point of the θ-point of `u`
+/// (0 plateau, 1 compressive knee, 2 slack band, 3 taut; knee `N_b / (c A11)` and band
+/// `net.slack_band`), and the Gauss points (element, point) that changed regime since `prev`.
+fn regime_changes(plant: &Plant, u: &[f64], prev: &mut Vec<[u8; 2]>) {
+    let net = &plant.params.net;
+    let knee = net.buckling_load / (net.compression_fraction * net.membrane_stiffness());
+    let band = net.slack_band;
+    let regime = |e: f64| -> u8 {
+        if e < -3.0 * knee {
+            0
+        } else if e < 0.0 {
+            1
+        } else if e < band {
+            2
+        } else {
+            3
+        }
+    };
+    let now: Vec<[u8; 2]> = plant
+        .theta_strains(u)
+        .iter()
+        .map(|e| [regime(e[0]), regime(e[1])])
+        .collect();
+    if prev.len() == now.len() {
+        let changed: Vec<String> = now
+            .iter()
+            .zip(prev.iter())
+            .enumerate()
+            .filter(|(_, (a, b))| a != b)
+            .map(|(i, (a, b))| format!("{}.{}:{:?}->{:?}", i / 9, i % 9, b, a))
+            .collect();
+        let mut counts = [0usize; 4];
+        for r in now.iter().flatten() {
+            counts[*r as usize] += 1;
+        }
+        println!(
+            "  regimes {counts:?}; changed {}: {}",
+            changed.len(),
+            changed.join(" ")
+        );
+    }
+    *prev = now;
 }
 
 /// The solver's path at one step (NEWTON_PATH=1): a fresh matrix at the start, three steps with

@@ -118,14 +118,20 @@ fn v3(a: &[f64; 3]) -> Vector3<f64> {
     Vector3::new(a[0], a[1], a[2])
 }
 
-fn comb(w: &[f64; N_SHAPE], e: &ElementCoords) -> Vector3<f64> {
-    let mut r = [0.0; 3];
+/// The five position gradients `[r_x, r_y, r_xx, r_yy, r_xy] = Σ_k S_(·)[k] e_k` of coordinates
+/// `e` at sample `s`, in one pass over the slots (each sum in slot order).
+#[inline]
+fn gradients(s: &ShapeSample, e: &ElementCoords) -> [Vector3<f64>; 5] {
+    let mut r = [[0.0; 3]; 5];
     for k in 0..N_SHAPE {
-        for c in 0..3 {
-            r[c] += w[k] * e[k][c];
+        let w = [s.sx[k], s.sy[k], s.sxx[k], s.syy[k], s.sxy[k]];
+        for (ri, wi) in r.iter_mut().zip(w) {
+            for c in 0..3 {
+                ri[c] += wi * e[k][c];
+            }
         }
     }
-    v3(&r)
+    r.map(|v| v3(&v))
 }
 
 /// The element tangent's parts that live on the 12 x 12 slot pairs `(a, b)`, summed over the
@@ -160,16 +166,15 @@ impl Kinematics {
     /// The kinematics at sample `s`; `floor` (the [`COLLAPSE_FLOOR`] share of the reference
     /// `|r0_x × r0_y|`, 0 for the reference itself) regularises the normal's length.
     fn new(s: &ShapeSample, e: &ElementCoords, floor: f64) -> Self {
-        let rx = comb(&s.sx, e);
-        let ry = comb(&s.sy, e);
+        let [rx, ry, rxx, ryy, rxy] = gradients(s, e);
         let n = rx.cross(&ry);
         let nlen = (n.norm_squared() + floor * floor).sqrt();
         Self {
             rx,
             ry,
-            rxx: comb(&s.sxx, e),
-            ryy: comb(&s.syy, e),
-            rxy: comb(&s.sxy, e),
+            rxx,
+            ryy,
+            rxy,
             nhat: n / nlen,
             nlen,
         }
@@ -364,8 +369,8 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
             // `eps_dot = [r_x·ṙ_x, r_y·ṙ_y, r_y·ṙ_x + r_x·ṙ_y]`,
             // `kappa_dot_i = ṙ_(i)·n̂ + (u_i × r_x)·ṙ_y - (u_i × r_y)·ṙ_x` (doubled for the twist),
             // the rows of `B_m` and `B_b` below contracted with `e_dot` slot by slot.
-            let (rxd, ryd) = (comb(&s.sx, ed), comb(&s.sy, ed));
-            let rd = [comb(&s.sxx, ed), comb(&s.syy, ed), comb(&s.sxy, ed)];
+            let [rxd, ryd, rxxd, ryyd, rxyd] = gradients(s, ed);
+            let rd = [rxxd, ryyd, rxyd];
             let epsd = [
                 k.rx.dot(&rxd),
                 k.ry.dot(&ryd),

@@ -32,6 +32,7 @@
 pub mod anderson;
 pub mod attachment;
 pub mod body;
+pub mod helpers;
 pub mod linear_solver;
 pub mod net_contact;
 pub mod root_face;
@@ -55,6 +56,7 @@ use crate::capture::winch::ClosingLine;
 use anderson::Anderson;
 use attachment::{Attachment, SlotKind, SlotRole};
 use body::{skew, BodyState, MassProperties};
+use helpers::Helpers;
 use linear_solver::{pattern_key, unkey, Assembly, Factorised, SymbolicCache};
 use net_contact::{ContactModel, ContactSummary};
 use root_face::RootFace;
@@ -172,7 +174,7 @@ impl Energies {
 pub struct Plant {
     /// Parameters (validated).
     pub params: PlantParams,
-    mesh: Mesh,
+    mesh: Arc<Mesh>,
     material: NetPlate,
     attach: Attachment,
     theta: f64,
@@ -195,6 +197,11 @@ pub struct Plant {
     /// Per unknown, the largest displacement (m) of a point of the net, or the rotation (rad) of
     /// a body, per unit of `h Δu` ([`increment_reach`]): the increment test's weights.
     increment_reach: Vec<f64>,
+    /// The net's consistent mass as `(row, column, m)` DOF entries (kg, kg m, kg m²), element
+    /// by element in slot-pair order ([`Plant::mass_times`]).
+    mass_entries: Vec<(u32, u32, f64)>,
+    /// The element loop's helper threads (`solver.threads - 1`, started on first use).
+    helpers: Helpers,
 }
 
 /// One assembly of the Newton matrix: the net elements' values over the plant's fixed
@@ -206,6 +213,9 @@ struct MatrixParts {
     values: Vec<f64>,
     /// Contact, front face, winch line and rigid-body terms.
     triplets: Vec<(usize, usize, f64)>,
+    /// The helper threads' value buffers, kept so that they are not allocated (and their pages
+    /// faulted in) at every assembly; their contents are appended to `values`.
+    helper_values: Vec<Vec<f64>>,
 }
 
 impl MatrixParts {
@@ -462,7 +472,7 @@ impl Plant {
         let theta = 1.0 / (1.0 + p.solver.rho_inf);
         let mut plant = Self {
             params,
-            mesh,
+            mesh: Arc::new(mesh),
             material,
             attach,
             theta,
@@ -481,9 +491,12 @@ impl Plant {
             matrix: MatrixBuffer::default(),
             jacobian: None,
             increment_reach: Vec::new(),
+            mass_entries: Vec::new(),
+            helpers: Helpers::default(),
         };
         plant.element_pattern = Arc::new(plant.element_keys());
         plant.increment_reach = increment_reach(&plant.mesh, &plant.attach, plant.unknowns());
+        plant.mass_entries = mass_entries(&plant.mesh, plant.material.areal_density());
         plant.write_vtk()?;
         Ok(plant)
     }
@@ -597,19 +610,11 @@ impl Plant {
 
     /// `M v` for the net (consistent mass), per DOF.
     fn mass_times(&self, v: &[f64]) -> Vec<f64> {
-        let rho = self.material.areal_density();
         let mut out = vec![0.0; v.len()];
-        for el in &self.mesh.elements {
-            let t = &self.mesh.tables[el.table];
-            for a in 0..12 {
-                let ga = 9 * el.nodes[a / 3] + 3 * (a % 3);
-                for b in 0..12 {
-                    let gb = 9 * el.nodes[b / 3] + 3 * (b % 3);
-                    let m = rho * t.unit_mass[a][b];
-                    for c in 0..3 {
-                        out[ga + c] += m * v[gb + c];
-                    }
-                }
+        for &(ga, gb, m) in &self.mass_entries {
+            let (ga, gb) = (ga as usize, gb as usize);
+            for c in 0..3 {
+                out[ga + c] += m * v[gb + c];
             }
         }
         out
@@ -1275,7 +1280,10 @@ impl Plant {
         jac: Option<&mut MatrixParts>,
     ) -> Evaluation {
         let (element_values, mut jac) = match jac {
-            Some(p) => (Some(&mut p.values), Some(&mut p.triplets)),
+            Some(p) => (
+                Some((&mut p.values, &mut p.helper_values)),
+                Some(&mut p.triplets),
+            ),
             None => (None, None),
         };
         let th = self.theta;
@@ -1299,28 +1307,32 @@ impl Plant {
         let mut scale = inf_norm(&r_net);
         let rho = self.material.areal_density();
         let beta = self.params.net.rayleigh_beta;
-        let maps: Option<Vec<SlotMap>> = jac.as_ref().map(|_| {
-            (0..n_dof / 3)
-                .map(|slot| self.slot_map(slot, &sc1, t1))
-                .collect()
+        let maps: Option<Arc<Vec<SlotMap>>> = jac.as_ref().map(|_| {
+            Arc::new(
+                (0..n_dof / 3)
+                    .map(|slot| self.slot_map(slot, &sc1, t1))
+                    .collect(),
+            )
         });
         let req = TangentRequest {
             stiffness: h * th * th,
             damping: th,
         };
         let net = NetElements {
-            mesh: &self.mesh,
-            material: &self.material,
+            mesh: self.mesh.clone(),
+            material: self.material.clone(),
             beta,
             rho,
             h,
             req,
         };
+        let (xt, vt) = (Arc::new(xt), Arc::new(vt));
         let parts = net.forces(
+            &self.helpers,
             self.params.solver.threads,
             &xt,
             &vt,
-            maps.as_deref(),
+            maps.as_ref(),
             element_values,
         );
         for part in parts {
@@ -1352,7 +1364,7 @@ impl Plant {
             h,
             th,
             itg,
-            match (maps.as_deref(), jac.as_deref_mut()) {
+            match (maps.as_deref().map(Vec::as_slice), jac.as_deref_mut()) {
                 (Some(m), Some(t)) => Some((m, t)),
                 _ => None,
             },
@@ -1756,6 +1768,28 @@ fn increment_reach(mesh: &Mesh, attach: &Attachment, unknowns: usize) -> Vec<f64
     reach
 }
 
+/// The net's consistent mass `rho_A ∫ S_aᵀ S_b dA` as `(row, column, m)` entries of the first
+/// DOF of slot pairs `(a, b)` (the entry acts on the slot's three components alike), element by
+/// element, `a` then `b` in slot order: [`Plant::mass_times`] sums in the order the per-element
+/// loop it replaces did, to the bit. `rho` is the areal density (kg/m²).
+fn mass_entries(mesh: &Mesh, rho: f64) -> Vec<(u32, u32, f64)> {
+    let dof = |node: usize, a: usize| (9 * node + 3 * (a % 3)) as u32;
+    let mut entries = Vec::with_capacity(144 * mesh.elements.len());
+    for el in &mesh.elements {
+        let t = &mesh.tables[el.table];
+        for a in 0..12 {
+            for b in 0..12 {
+                entries.push((
+                    dof(el.nodes[a / 3], a),
+                    dof(el.nodes[b / 3], b),
+                    rho * t.unit_mass[a][b],
+                ));
+            }
+        }
+    }
+    entries
+}
+
 /// Largest absolute entry; infinite if any entry is not finite (f64::max would drop a NaN).
 fn inf_norm(v: &[f64]) -> f64 {
     largest_magnitude(v.iter().copied())
@@ -1792,9 +1826,10 @@ struct ElementPart {
 /// The net's element forces of one residual evaluation: `h Q(x_θ, v_θ)` per slot and, with the
 /// slot maps, the values of `G_aᵀ (M + h (h θ² K + θ C)) G_b` per element slot pair (over
 /// [`Plant::element_keys`]).
-struct NetElements<'a> {
-    mesh: &'a Mesh,
-    material: &'a NetPlate,
+#[derive(Clone)]
+struct NetElements {
+    mesh: Arc<Mesh>,
+    material: NetPlate,
     /// Stiffness-proportional damping `beta` (s).
     beta: f64,
     /// Areal density (kg/m^2).
@@ -1804,17 +1839,19 @@ struct NetElements<'a> {
     req: TangentRequest,
 }
 
-impl NetElements<'_> {
-    /// The [`ELEMENT_RUNS`] parts, in run order, on `threads` threads (the caller's is one):
-    /// worker `w` takes a contiguous share of the runs. The first worker's matrix values go
-    /// straight into `values` (when given), the others' are appended in order.
+impl NetElements {
+    /// The [`ELEMENT_RUNS`] parts, in run order, on `threads` threads: the caller's and
+    /// `threads - 1` of `helpers`; thread `w` takes a contiguous share of the runs. The
+    /// caller's matrix values go straight into `values` (when given), the helpers' are appended
+    /// in order.
     fn forces(
         &self,
+        helpers: &Helpers,
         threads: usize,
-        xt: &[f64],
-        vt: &[f64],
-        maps: Option<&[SlotMap]>,
-        values: Option<&mut Vec<f64>>,
+        xt: &Arc<Vec<f64>>,
+        vt: &Arc<Vec<f64>>,
+        maps: Option<&Arc<Vec<SlotMap>>>,
+        values: Option<(&mut Vec<f64>, &mut Vec<Vec<f64>>)>,
     ) -> Vec<ElementPart> {
         let n = self.mesh.elements.len();
         let runs: Vec<std::ops::Range<usize>> = (0..ELEMENT_RUNS)
@@ -1822,41 +1859,39 @@ impl NetElements<'_> {
             .collect();
         let workers = threads.clamp(1, ELEMENT_RUNS);
         let share = |w: usize| w * ELEMENT_RUNS / workers..(w + 1) * ELEMENT_RUNS / workers;
-        let mut own = Vec::new();
-        let first = values.unwrap_or(&mut own);
-        if workers == 1 {
-            return runs
-                .into_iter()
-                .map(|r| self.run(r, xt, vt, maps, first))
-                .collect();
-        }
-        std::thread::scope(|scope| {
-            let handles: Vec<_> = (1..workers)
-                .map(|w| {
-                    let runs = &runs[share(w)];
-                    scope.spawn(move || {
-                        let elements = runs[runs.len() - 1].end - runs[0].start;
-                        let mut vals =
-                            Vec::with_capacity(maps.map_or(0, |_| elements * VALUES_PER_ELEMENT));
-                        let parts: Vec<ElementPart> = runs
-                            .iter()
-                            .map(|r| self.run(r.clone(), xt, vt, maps, &mut vals))
-                            .collect();
-                        (parts, vals)
-                    })
+        let (mut own, mut own_spare) = (Vec::new(), Vec::new());
+        let (first, spare) = values.unwrap_or((&mut own, &mut own_spare));
+        spare.resize_with(workers.saturating_sub(1).max(spare.len()), Vec::new);
+        let slots = maps.map(|m| m.as_slice());
+        let pending: Vec<_> = (1..workers)
+            .map(|w| {
+                let (net, xt, vt, maps) = (self.clone(), xt.clone(), vt.clone(), maps.cloned());
+                let runs = runs[share(w)].to_vec();
+                let mut vals = std::mem::take(&mut spare[w - 1]);
+                helpers.run(w - 1, move || {
+                    let elements = runs[runs.len() - 1].end - runs[0].start;
+                    let maps = maps.as_deref().map(Vec::as_slice);
+                    vals.clear();
+                    vals.reserve(maps.map_or(0, |_| elements * VALUES_PER_ELEMENT));
+                    let parts: Vec<ElementPart> = runs
+                        .iter()
+                        .map(|r| net.run(r.clone(), &xt, &vt, maps, &mut vals))
+                        .collect();
+                    (parts, vals)
                 })
-                .collect();
-            let mut parts: Vec<ElementPart> = runs[share(0)]
-                .iter()
-                .map(|r| self.run(r.clone(), xt, vt, maps, first))
-                .collect();
-            for handle in handles {
-                let (more, vals) = handle.join().expect("element worker panicked");
-                parts.extend(more);
-                first.extend_from_slice(&vals);
-            }
-            parts
-        })
+            })
+            .collect();
+        let mut parts: Vec<ElementPart> = runs[share(0)]
+            .iter()
+            .map(|r| self.run(r.clone(), xt, vt, slots, first))
+            .collect();
+        for (w, job) in pending.into_iter().enumerate() {
+            let (more, vals) = job.wait();
+            parts.extend(more);
+            first.extend_from_slice(&vals);
+            spare[w] = vals;
+        }
+        parts
     }
 
     /// The elements `els`: internal force (elastic and Kelvin-Voigt) and, with `maps`, the
@@ -1887,7 +1922,7 @@ impl NetElements<'_> {
             element_force(
                 table,
                 &self.mesh.element_references[el],
-                self.material,
+                &self.material,
                 &e,
                 Some(&ed),
                 self.beta,
