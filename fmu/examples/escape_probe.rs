@@ -136,7 +136,9 @@ fn main() {
     let t0 = plant.time();
     let dt = env("DT").unwrap_or(0.05);
     let n = ((t_end - t0) / dt).round() as usize;
+    let mut last_dv: Vec<f64> = Vec::new();
     for k in 1..=n {
+        let v_before = plant.state().v.clone();
         let (f, tq) = pd(&plant);
         plant.set_inputs(f, tq).unwrap();
         if let Err(e) = plant.step_to(t0 + k as f64 * dt) {
@@ -144,6 +146,27 @@ fn main() {
             break;
         }
         let s = plant.state();
+        if std::env::var_os("PRINT_DV").is_some() {
+            // The largest velocity changes of the net's DOFs over the interval, and the share of
+            // the previous interval's change they reverse (chatter: -1).
+            let dv: Vec<f64> = s.v.iter().zip(&v_before).map(|(a, b)| a - b).collect();
+            let mut idx: Vec<usize> = (0..dv.len()).collect();
+            idx.sort_by(|&a, &b| dv[b].abs().total_cmp(&dv[a].abs()));
+            let top: Vec<String> = idx[..5]
+                .iter()
+                .map(|&i| {
+                    let ratio = last_dv.get(i).map_or(0.0, |p| dv[i] / p);
+                    format!(
+                        "dof {i} (node {} slot {}) {:+.3e} ratio {ratio:+.2}",
+                        i / 9,
+                        (i % 9) / 3,
+                        dv[i]
+                    )
+                })
+                .collect();
+            println!("t {:.4} dv {}", s.t, top.join("; "));
+            last_dv = dv;
+        }
         if std::env::var_os("PRINT_W").is_some() {
             println!(
                 "t {:.4} w_sc {:+.6e} {:+.6e} {:+.6e} it {}",

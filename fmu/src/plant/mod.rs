@@ -197,9 +197,8 @@ pub struct Plant {
     /// Per unknown, the largest displacement (m) of a point of the net, or the rotation (rad) of
     /// a body, per unit of `h Δu` ([`increment_reach`]): the increment test's weights.
     increment_reach: Vec<f64>,
-    /// The net's consistent mass as `(row, column, m)` DOF entries (kg, kg m, kg m²), element
-    /// by element in slot-pair order ([`Plant::mass_times`]).
-    mass_entries: Vec<(u32, u32, f64)>,
+    /// The net's consistent mass by slot rows ([`SlotMass`], [`Plant::mass_times`]).
+    mass: SlotMass,
     /// The element loop's helper threads (`solver.threads - 1`, started on first use).
     helpers: Helpers,
 }
@@ -491,12 +490,12 @@ impl Plant {
             matrix: MatrixBuffer::default(),
             jacobian: None,
             increment_reach: Vec::new(),
-            mass_entries: Vec::new(),
+            mass: SlotMass::default(),
             helpers: Helpers::default(),
         };
         plant.element_pattern = Arc::new(plant.element_keys());
         plant.increment_reach = increment_reach(&plant.mesh, &plant.attach, plant.unknowns());
-        plant.mass_entries = mass_entries(&plant.mesh, plant.material.areal_density());
+        plant.mass = SlotMass::new(&plant.mesh, plant.material.areal_density());
         plant.write_vtk()?;
         Ok(plant)
     }
@@ -610,14 +609,7 @@ impl Plant {
 
     /// `M v` for the net (consistent mass), per DOF.
     fn mass_times(&self, v: &[f64]) -> Vec<f64> {
-        let mut out = vec![0.0; v.len()];
-        for &(ga, gb, m) in &self.mass_entries {
-            let (ga, gb) = (ga as usize, gb as usize);
-            for c in 0..3 {
-                out[ga + c] += m * v[gb + c];
-            }
-        }
-        out
+        self.mass.times(v)
     }
 
     /// Number of unknowns of the coupled step.
@@ -1768,26 +1760,72 @@ fn increment_reach(mesh: &Mesh, attach: &Attachment, unknowns: usize) -> Vec<f64
     reach
 }
 
-/// The net's consistent mass `rho_A ∫ S_aᵀ S_b dA` as `(row, column, m)` entries of the first
-/// DOF of slot pairs `(a, b)` (the entry acts on the slot's three components alike), element by
-/// element, `a` then `b` in slot order: [`Plant::mass_times`] sums in the order the per-element
-/// loop it replaces did, to the bit. `rho` is the areal density (kg/m²).
-fn mass_entries(mesh: &Mesh, rho: f64) -> Vec<(u32, u32, f64)> {
-    let dof = |node: usize, a: usize| (9 * node + 3 * (a % 3)) as u32;
-    let mut entries = Vec::with_capacity(144 * mesh.elements.len());
-    for el in &mesh.elements {
-        let t = &mesh.tables[el.table];
-        for a in 0..12 {
-            for b in 0..12 {
-                entries.push((
-                    dof(el.nodes[a / 3], a),
-                    dof(el.nodes[b / 3], b),
-                    rho * t.unit_mass[a][b],
-                ));
+/// The net's consistent mass `rho_A ∫ S_aᵀ S_b dA` (kg, kg m, kg m²) by slot rows: for slot
+/// `s` (node `s / 3`, coordinate `s % 3`), the columns (first DOF of the other slot) and values
+/// of its slot pairs, each acting on the three components alike. Within a row the entries keep
+/// the order of the element loop they come from (element, then local slot `a`, then `b`), so
+/// [`SlotMass::times`] sums every component in the order that loop did, to the bit, while
+/// reading and writing each row once.
+#[derive(Debug, Clone, Default)]
+struct SlotMass {
+    /// Row `s`'s entries are `start[s]..start[s + 1]`.
+    start: Vec<usize>,
+    columns: Vec<u32>,
+    values: Vec<f64>,
+}
+
+impl SlotMass {
+    /// The mass of `mesh` at areal density `rho` (kg/m²).
+    fn new(mesh: &Mesh, rho: f64) -> Self {
+        let slots = 3 * mesh.node_count();
+        let slot = |node: usize, a: usize| 3 * node + a % 3;
+        let mut count = vec![0usize; slots + 1];
+        for el in &mesh.elements {
+            for a in 0..12 {
+                count[slot(el.nodes[a / 3], a) + 1] += 12;
             }
         }
+        for s in 0..slots {
+            count[s + 1] += count[s];
+        }
+        let start = count.clone();
+        let mut next = count;
+        let mut columns = vec![0u32; start[slots]];
+        let mut values = vec![0.0; start[slots]];
+        for el in &mesh.elements {
+            let t = &mesh.tables[el.table];
+            for a in 0..12 {
+                let row = slot(el.nodes[a / 3], a);
+                for b in 0..12 {
+                    let k = next[row];
+                    columns[k] = (3 * slot(el.nodes[b / 3], b)) as u32;
+                    values[k] = rho * t.unit_mass[a][b];
+                    next[row] += 1;
+                }
+            }
+        }
+        Self {
+            start,
+            columns,
+            values,
+        }
     }
-    entries
+
+    /// `M v` per DOF.
+    fn times(&self, v: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; v.len()];
+        for (s, row) in self.start.windows(2).enumerate() {
+            let mut acc = [0.0; 3];
+            for k in row[0]..row[1] {
+                let (g, m) = (self.columns[k] as usize, self.values[k]);
+                for c in 0..3 {
+                    acc[c] += m * v[g + c];
+                }
+            }
+            out[3 * s..3 * s + 3].copy_from_slice(&acc);
+        }
+        out
+    }
 }
 
 /// Largest absolute entry; infinite if any entry is not finite (f64::max would drop a NaN).
@@ -2081,5 +2119,56 @@ mod tests {
         assert_eq!(memory, base.memory);
         base.retreat(0.0, &mut u, &mut memory);
         assert_eq!(u, base.u);
+    }
+
+    /// The slot-row mass product equals, to the bit, the element-by-element loop it replaced,
+    /// and a rigid translation of the net carries the momentum `rho_A A u` (A the reference
+    /// area of the mesh, the sum of the elements' `a b`), on the 2 m pocket.
+    #[test]
+    fn slot_mass_product_is_the_element_loop_and_carries_a_translation_s_momentum() {
+        let mesh = Mesh::pocket(&PocketGeometry::default()).unwrap();
+        let rho = 0.045;
+        let mass = SlotMass::new(&mesh, rho);
+        let n = mesh.dof_count();
+        let v: Vec<f64> = (0..n).map(|i| ((i as f64) * 0.731).sin()).collect();
+        let mut reference = vec![0.0; n];
+        for el in &mesh.elements {
+            let t = &mesh.tables[el.table];
+            for a in 0..12 {
+                let ga = 9 * el.nodes[a / 3] + 3 * (a % 3);
+                for b in 0..12 {
+                    let gb = 9 * el.nodes[b / 3] + 3 * (b % 3);
+                    let m = rho * t.unit_mass[a][b];
+                    for c in 0..3 {
+                        reference[ga + c] += m * v[gb + c];
+                    }
+                }
+            }
+        }
+        let fast = mass.times(&v);
+        assert!(fast
+            .iter()
+            .zip(&reference)
+            .all(|(a, b)| a.to_bits() == b.to_bits()));
+        // Rigid translation at (0.3, -1.2, 2.0) m/s: node velocities only, slope rates zero.
+        let u = [0.3, -1.2, 2.0];
+        let mut vt = vec![0.0; n];
+        for node in 0..mesh.node_count() {
+            vt[9 * node..9 * node + 3].copy_from_slice(&u);
+        }
+        let mv = mass.times(&vt);
+        let area: f64 = mesh
+            .elements
+            .iter()
+            .map(|e| mesh.tables[e.table].a * mesh.tables[e.table].b)
+            .sum();
+        for c in 0..3 {
+            let momentum: f64 = (0..mesh.node_count()).map(|k| mv[9 * k + c]).sum();
+            let expected = rho * area * u[c];
+            assert!(
+                (momentum - expected).abs() <= 1e-12 * expected.abs(),
+                "component {c}: {momentum} against {expected}"
+            );
+        }
     }
 }
