@@ -129,6 +129,17 @@ impl TargetShape {
         }
     }
 
+    /// Whether the body-frame point `p` (m) is certainly not inside the shape, without the
+    /// probe's normal: for the sphere exactly when [`TargetShape::probe`] would report no
+    /// penetration (`radius - |p| <= 0`), for the other shapes when `p` lies beyond the bounding
+    /// sphere. The contact loop skips its far samples with it.
+    pub fn certainly_outside(&self, p: &Vector3<f64>) -> bool {
+        match self {
+            Self::Sphere { radius } => p.norm() >= *radius,
+            _ => p.norm() > self.bounding_radius(),
+        }
+    }
+
     /// The point of the shape farthest along `dir` (body frame, m; `dir` need not be a unit
     /// vector): the support function, parry's `SupportMap::local_support_point` (analytic for
     /// the sphere). On a face or edge normal to `dir` any point of it may be returned.
@@ -337,5 +348,30 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("target.half_extents.y"));
+    }
+
+    #[test]
+    fn certainly_outside_agrees_with_the_probe() {
+        let shapes = [
+            TargetShape::sphere(0.7).unwrap(),
+            TargetShape::cuboid(Vector3::new(0.4, 0.3, 0.5)).unwrap(),
+            TargetShape::cylinder(0.5, 0.3).unwrap(),
+        ];
+        for shape in &shapes {
+            let mut outside = 0;
+            for i in 0..2000 {
+                let f = i as f64;
+                let p = Vector3::new((f * 0.37).sin(), (f * 0.73).cos(), (f * 1.31).sin()) * 1.2;
+                if shape.certainly_outside(&p) {
+                    outside += 1;
+                    assert!(shape.probe(&p).penetration <= 0.0, "{p:?} inside {shape:?}");
+                }
+            }
+            assert!(outside > 100, "the test points reach outside: {outside}");
+        }
+        // The sphere's test is exact: a point just inside is not skipped.
+        let s = TargetShape::Sphere { radius: 0.7 };
+        let p = Vector3::new(0.0, 0.7 * (1.0 - 1e-15), 0.0);
+        assert!(!s.certainly_outside(&p) && s.probe(&p).penetration > 0.0);
     }
 }

@@ -233,17 +233,25 @@ impl ContactModel {
             let me = &mesh.elements[el];
             for (ip, s) in self.samples[me.table].iter().enumerate() {
                 let mut p = Vector3::zeros();
-                let mut pv = Vector3::zeros();
                 for a in 0..12 {
                     let g = 9 * me.nodes[a / 3] + 3 * (a % 3);
                     p += s[a] * Vector3::new(x[g], x[g + 1], x[g + 2]);
-                    pv += s[a] * Vector3::new(v[g], v[g + 1], v[g + 2]);
                 }
                 let rho = p - target.r;
                 let rho_b = rot.transpose() * rho;
+                // Most samples of the near elements are outside: skip them before the probe's
+                // normal and its gradient (exactly the samples the probe would report clear).
+                if self.shape.certainly_outside(&rho_b) {
+                    continue;
+                }
                 let probe = self.shape.probe(&rho_b);
                 if probe.penetration <= 0.0 {
                     continue;
+                }
+                let mut pv = Vector3::zeros();
+                for a in 0..12 {
+                    let g = 9 * me.nodes[a / 3] + 3 * (a % 3);
+                    pv += s[a] * Vector3::new(v[g], v[g + 1], v[g + 2]);
                 }
                 let n = rot * probe.normal;
                 let surf_v = target.v + rot * target.w.cross(&rho_b);
