@@ -10,7 +10,9 @@
 //! see [`regime_changes`]), NEWTON_PATH=1 replays the
 //! solver's reuse-then-refactor path, LINE=1 samples the residual between two full-Newton
 //! iterates (LINE_IT, 5) for kinks (see the functions' docs); PRINT_W=1 prints the spacecraft's
-//! rate after every communication step; PRINT_V0=1 the committed approach speeds of the points
+//! rate after every communication step; PRINT_DV=1 (with DT=0.005) the five largest velocity
+//! changes of the net's DOFs per interval and the share of the previous one's they reverse
+//! (-1: chatter); PRINT_V0=1 the committed approach speeds of the points
 //! in contact every 0.25 s; ALPHA_SCAN=1 scans the first full-Newton step of the next step
 //! (see [`alpha_scan`]); TAYLOR=1 measures how far the analytic matrix predicts the residual
 //! along full-Newton steps, which columns are off and where the largest increments sit (see

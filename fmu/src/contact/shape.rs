@@ -131,12 +131,13 @@ impl TargetShape {
 
     /// Whether the body-frame point `p` (m) is certainly not inside the shape, without the
     /// probe's normal: for the sphere exactly when [`TargetShape::probe`] would report no
-    /// penetration (`radius - |p| <= 0`), for the other shapes when `p` lies beyond the bounding
-    /// sphere. The contact loop skips its far samples with it.
-    pub fn certainly_outside(&self, p: &Vector3<f64>) -> bool {
+    /// penetration (`radius - |p| <= 0`), for the other shapes when `p` lies beyond
+    /// `bounding_radius` (m, [`TargetShape::bounding_radius`], passed in because a convex
+    /// mesh's is a loop over its vertices). The contact loop skips its far samples with it.
+    pub fn certainly_outside(&self, p: &Vector3<f64>, bounding_radius: f64) -> bool {
         match self {
             Self::Sphere { radius } => p.norm() >= *radius,
-            _ => p.norm() > self.bounding_radius(),
+            _ => p.norm() > bounding_radius,
         }
     }
 
@@ -362,7 +363,7 @@ mod tests {
             for i in 0..2000 {
                 let f = i as f64;
                 let p = Vector3::new((f * 0.37).sin(), (f * 0.73).cos(), (f * 1.31).sin()) * 1.2;
-                if shape.certainly_outside(&p) {
+                if shape.certainly_outside(&p, shape.bounding_radius()) {
                     outside += 1;
                     assert!(shape.probe(&p).penetration <= 0.0, "{p:?} inside {shape:?}");
                 }
@@ -372,6 +373,6 @@ mod tests {
         // The sphere's test is exact: a point just inside is not skipped.
         let s = TargetShape::Sphere { radius: 0.7 };
         let p = Vector3::new(0.0, 0.7 * (1.0 - 1e-15), 0.0);
-        assert!(!s.certainly_outside(&p) && s.probe(&p).penetration > 0.0);
+        assert!(!s.certainly_outside(&p, 0.7) && s.probe(&p).penetration > 0.0);
     }
 }

@@ -241,7 +241,7 @@ impl ContactModel {
                 let rho_b = rot.transpose() * rho;
                 // Most samples of the near elements are outside: skip them before the probe's
                 // normal and its gradient (exactly the samples the probe would report clear).
-                if self.shape.certainly_outside(&rho_b) {
+                if self.shape.certainly_outside(&rho_b, reach) {
                     continue;
                 }
                 let probe = self.shape.probe(&rho_b);
