@@ -240,7 +240,8 @@ impl ContactModel {
                 let rho = p - target.r;
                 let rho_b = rot.transpose() * rho;
                 // Most samples of the near elements are outside: skip them before the probe's
-                // normal and its gradient (exactly the samples the probe would report clear).
+                // normal and its gradient (for the sphere exactly the samples the probe would
+                // report clear, for the other shapes those beyond the bounding sphere).
                 if self.shape.certainly_outside(&rho_b, reach) {
                     continue;
                 }
