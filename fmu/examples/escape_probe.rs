@@ -138,9 +138,10 @@ fn main() {
     let t0 = plant.time();
     let dt = env("DT").unwrap_or(0.05);
     let n = ((t_end - t0) / dt).round() as usize;
+    let print_dv = std::env::var_os("PRINT_DV").is_some();
     let mut last_dv: Vec<f64> = Vec::new();
     for k in 1..=n {
-        let v_before = plant.state().v.clone();
+        let v_before = print_dv.then(|| plant.state().v.clone());
         let (f, tq) = pd(&plant);
         plant.set_inputs(f, tq).unwrap();
         if let Err(e) = plant.step_to(t0 + k as f64 * dt) {
@@ -148,10 +149,10 @@ fn main() {
             break;
         }
         let s = plant.state();
-        if std::env::var_os("PRINT_DV").is_some() {
+        if let Some(v_before) = &v_before {
             // The largest velocity changes of the net's DOFs over the interval, and the share of
             // the previous interval's change they reverse (chatter: -1).
-            let dv: Vec<f64> = s.v.iter().zip(&v_before).map(|(a, b)| a - b).collect();
+            let dv: Vec<f64> = s.v.iter().zip(v_before).map(|(a, b)| a - b).collect();
             let mut idx: Vec<usize> = (0..dv.len()).collect();
             idx.sort_by(|&a, &b| dv[b].abs().total_cmp(&dv[a].abs()));
             let top: Vec<String> = idx[..5]
