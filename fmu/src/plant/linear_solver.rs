@@ -29,7 +29,11 @@
 //! - if `A11` is symmetric to roundoff (`max |a_ij - a_ji| <= SYMMETRY_TOL max |a_ij|`), its
 //!   symmetric part is factorised by faer's sparse Cholesky `LLᵀ` (AMD ordering; at 1 m a quarter
 //!   of `A11`'s LU time, as its fill follows `A11`'s pattern, not `Aᵀ A`'s); the solution is then
-//!   that of a matrix within `SYMMETRY_TOL |A|` of `A`, i.e. exact up to roundoff;
+//!   that of a matrix within `SYMMETRY_TOL |A|` of `A`, i.e. exact up to roundoff. The
+//!   factorisation is always supernodal: faer's automatic choice took the simplicial one for the
+//!   2 m mesh's net block, whose factorisation then took 3.05-3.49 ms against 2.06-2.16 ms
+//!   supernodal (`benches/plant_solver.rs`, 2-core machine, 2026-12-18; at 1 m both 13-14 ms,
+//!   faer picks supernodal there itself);
 //! - otherwise, or if `LLᵀ` finds the symmetric part not positive definite, faer's sparse LU
 //!   (COLAMD column ordering, partial pivoting).
 //!
@@ -58,8 +62,12 @@ use std::sync::{Arc, Mutex};
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::solvers::{FullPivLu, SolveCore};
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
+    SymmetricOrdering,
+};
 use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, SymbolicLu};
-use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, Mat, MatMut, Par, Side};
 
@@ -208,14 +216,14 @@ struct SymbolicEntry {
     /// Position of `(j, i)` for the entry `(i, j)` of `A11`'s pattern; `None` if the pattern is
     /// not structurally symmetric.
     transpose: Option<Vec<usize>>,
-    /// Cholesky analysis (on first use).
-    llt: Option<SymbolicLlt<usize>>,
+    /// Cholesky analysis, supernodal (on first use).
+    llt: Option<Arc<SymbolicCholesky<usize>>>,
     /// LU analysis (on first use).
     lu: Option<Arc<SymbolicLu<usize>>>,
-    /// The numeric LU's workspace and the requirement it was sized for, kept across the
-    /// factorisations of one analysis: allocated fresh (several MB at 2 m) it cost fresh pages
-    /// at every factorisation.
-    lu_scratch: Option<(StackReq, MemBuffer)>,
+    /// The numeric factorisations' workspace (LU or Cholesky) and the requirement it was sized
+    /// for, kept across the factorisations of one analysis: allocated fresh (several MB at
+    /// 2 m) it cost fresh pages at every factorisation.
+    scratch: Option<(StackReq, MemBuffer)>,
     /// Numeric LU storage of dropped factorisations, reused by the next ones ([`LuPool`]).
     lu_pool: LuPool,
 }
@@ -351,7 +359,7 @@ impl SymbolicEntry {
             transpose,
             llt: None,
             lu: None,
-            lu_scratch: None,
+            scratch: None,
             lu_pool: LuPool::default(),
         })
     }
@@ -396,7 +404,7 @@ impl SymbolicEntry {
 
     /// The Cholesky factor of the symmetric part of `A11` if `A11` is symmetric to roundoff
     /// and that part positive definite; `None` otherwise.
-    fn try_llt(&mut self, a11: &[f64]) -> Result<Option<Llt<usize, f64>>, String> {
+    fn try_llt(&mut self, a11: &[f64]) -> Result<Option<NetBlock>, String> {
         let Some(tr) = &self.transpose else {
             return Ok(None);
         };
@@ -412,15 +420,41 @@ impl SymbolicEntry {
             .map(|(v, &q)| 0.5 * (v + a11[q]))
             .collect();
         if self.llt.is_none() {
-            let s = SymbolicLlt::try_new(self.a11.as_ref(), Side::Lower)
-                .map_err(|e| format!("newton matrix: symbolic Cholesky failed ({e:?})"))?;
-            self.llt = Some(s);
+            // Supernodal whatever faer's flop-ratio heuristic says (see the module docs).
+            let params = CholeskySymbolicParams {
+                supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+                ..Default::default()
+            };
+            let s = factorize_symbolic_cholesky(
+                self.a11.as_ref(),
+                Side::Lower,
+                SymmetricOrdering::Amd,
+                params,
+            )
+            .map_err(|e| format!("newton matrix: symbolic Cholesky failed ({e:?})"))?;
+            self.llt = Some(Arc::new(s));
         }
-        let symbolic = self.llt.as_ref().expect("set above");
+        let symbolic = self.llt.clone().expect("set above");
         let m = SparseColMatRef::new(self.a11.as_ref(), &sym);
+        let par = Par::Seq;
+        let mut values = vec![0.0; symbolic.len_val()];
+        let req = symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default());
+        let mut mem = workspace(&mut self.scratch, req)?;
         // Not positive definite: `None`, the LU serves (tried again at every factorisation, so
         // that the choice depends on this matrix only, not on the cache's history).
-        Ok(Llt::try_new_with_symbolic(symbolic.clone(), m, Side::Lower).ok())
+        let ok = symbolic
+            .factorize_numeric_llt(
+                &mut values,
+                m,
+                Side::Lower,
+                Default::default(),
+                par,
+                MemStack::new(&mut mem.1),
+                Default::default(),
+            )
+            .is_ok();
+        self.scratch = Some(mem);
+        Ok(ok.then_some(NetBlock::Llt(symbolic, values)))
     }
 
     fn value_len(&self) -> usize {
@@ -448,6 +482,25 @@ impl SymbolicEntry {
             vals[pos] += v;
         }
         Some(vals)
+    }
+}
+
+/// The workspace kept in `slot` if it is large enough for `req`, else a new one.
+fn workspace(
+    slot: &mut Option<(StackReq, MemBuffer)>,
+    req: StackReq,
+) -> Result<(StackReq, MemBuffer), String> {
+    match slot.take() {
+        Some((have, mem))
+            if have.size_bytes() >= req.size_bytes() && have.align_bytes() >= req.align_bytes() =>
+        {
+            Ok((have, mem))
+        }
+        _ => Ok((
+            req,
+            MemBuffer::try_new(req)
+                .map_err(|_| "newton matrix: out of memory for the factorisation".to_string())?,
+        )),
     }
 }
 
@@ -483,7 +536,7 @@ impl std::fmt::Debug for SymbolicCache {
 /// The factorisation of the net-slot block `A11`.
 enum NetBlock {
     /// Cholesky of its symmetric part.
-    Llt(Llt<usize, f64>),
+    Llt(Arc<SymbolicCholesky<usize>>, Vec<f64>),
     /// LU with partial pivoting; its numeric storage goes back to the pool when dropped.
     Lu(Arc<SymbolicLu<usize>>, Box<NumericLu<usize, f64>>, LuPool),
 }
@@ -503,20 +556,20 @@ impl Drop for NetBlock {
 impl NetBlock {
     /// `rhs <- A11⁻¹ rhs`.
     fn solve_in_place(&self, rhs: MatMut<'_, f64>) -> Result<(), String> {
+        let par = Par::Seq;
+        let req = match self {
+            NetBlock::Llt(symbolic, _) => symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par),
+            NetBlock::Lu(symbolic, ..) => symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par),
+        };
+        let mut mem = MemBuffer::try_new(req)
+            .map_err(|_| "newton matrix: out of memory for the solve".to_string())?;
+        let stack = MemStack::new(&mut mem);
         match self {
-            NetBlock::Llt(llt) => llt.solve_in_place_with_conj(Conj::No, rhs),
-            NetBlock::Lu(symbolic, numeric, _) => {
-                let par = Par::Seq;
-                let req = symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par);
-                let mut mem = MemBuffer::try_new(req)
-                    .map_err(|_| "newton matrix: out of memory for the solve".to_string())?;
-                LuRef::new_unchecked(symbolic, numeric).solve_in_place_with_conj(
-                    Conj::No,
-                    rhs,
-                    par,
-                    MemStack::new(&mut mem),
-                );
+            NetBlock::Llt(symbolic, values) => {
+                LltRef::new(symbolic, values).solve_in_place_with_conj(Conj::No, rhs, par, stack)
             }
+            NetBlock::Lu(symbolic, numeric, _) => LuRef::new_unchecked(symbolic, numeric)
+                .solve_in_place_with_conj(Conj::No, rhs, par, stack),
         }
         Ok(())
     }
@@ -544,7 +597,7 @@ impl std::fmt::Debug for Factorised {
             self.n,
             self.border,
             match self.net {
-                NetBlock::Llt(_) => "Cholesky",
+                NetBlock::Llt(..) => "Cholesky",
                 NetBlock::Lu(..) => "LU",
             }
         )
@@ -617,24 +670,12 @@ impl Factorised {
         let n1 = n - b;
         let a11_vals = &vals[..e.nnz11];
         let net = match e.try_llt(a11_vals)? {
-            Some(llt) => NetBlock::Llt(llt),
+            Some(block) => block,
             None => {
                 let symbolic = e.symbolic_lu()?;
                 let par = Par::Seq;
                 let req = symbolic.factorize_numeric_lu_scratch::<f64>(par, Default::default());
-                let mut mem = match e.lu_scratch.take() {
-                    Some((have, mem))
-                        if have.size_bytes() >= req.size_bytes()
-                            && have.align_bytes() >= req.align_bytes() =>
-                    {
-                        (have, mem)
-                    }
-                    _ => (
-                        req,
-                        MemBuffer::try_new(req)
-                            .map_err(|_| "newton matrix: out of memory for the LU".to_string())?,
-                    ),
-                };
+                let mut mem = workspace(&mut e.scratch, req)?;
                 let spare = e.lu_pool.lock().ok().and_then(|mut pool| pool.pop());
                 let mut lu = spare.unwrap_or_default();
                 let a11 = SparseColMatRef::new(e.a11.as_ref(), a11_vals);
@@ -647,7 +688,7 @@ impl Factorised {
                         Default::default(),
                     )
                     .map_err(|err| format!("newton matrix: LU failed ({err:?})"))?;
-                e.lu_scratch = Some(mem);
+                e.scratch = Some(mem);
                 NetBlock::Lu(symbolic, lu, e.lu_pool.clone())
             }
         };
@@ -731,6 +772,7 @@ impl Factorised {
 mod tests {
     use super::*;
     use faer::linalg::solvers::Solve;
+    use faer::sparse::linalg::cholesky::SymbolicCholeskyRaw;
 
     /// Values in [-1, 1] from a fixed linear congruential sequence.
     fn sequence(seed: u64, len: usize) -> Vec<f64> {
@@ -1035,7 +1077,24 @@ mod tests {
         }
         let cache = SymbolicCache::default();
         let f = Factorised::new(n, &t, &cache).unwrap();
-        assert!(matches!(f.net, NetBlock::Llt(_)), "{f:?}");
+        assert!(matches!(f.net, NetBlock::Llt(..)), "{f:?}");
+        // Supernodal, although faer's own choice for so small and banded a block is the
+        // simplicial factorisation (the module docs: 1.5x slower on the 2 m mesh's block).
+        let NetBlock::Llt(symbolic, _) = &f.net else {
+            unreachable!()
+        };
+        assert!(matches!(symbolic.raw(), SymbolicCholeskyRaw::Supernodal(_)));
+        let slots = cache.0.lock().unwrap();
+        let pattern = &slots.bordered.as_ref().expect("cached").a11;
+        let auto = factorize_symbolic_cholesky(
+            pattern.as_ref(),
+            Side::Lower,
+            SymmetricOrdering::Amd,
+            Default::default(),
+        )
+        .unwrap();
+        assert!(matches!(auto.raw(), SymbolicCholeskyRaw::Simplicial(_)));
+        drop(slots);
         let b = sequence(13, n);
         let mut x = b.clone();
         f.solve(&mut x).unwrap();
@@ -1130,7 +1189,11 @@ mod tests {
             let cache = SymbolicCache::default();
             let f = Factorised::new(n, t, &cache).unwrap();
             assert_eq!(f.border, BORDER);
-            assert_eq!(matches!(f.net, NetBlock::Llt(_)), cholesky, "{case}: {f:?}");
+            assert_eq!(
+                matches!(f.net, NetBlock::Llt(..)),
+                cholesky,
+                "{case}: {f:?}"
+            );
             let mut x = b.clone();
             f.solve(&mut x).unwrap();
             let res = relative_residual(n, t, &x, &b);
