@@ -31,9 +31,10 @@
 //!   of `A11`'s LU time, as its fill follows `A11`'s pattern, not `Aᵀ A`'s); the solution is then
 //!   that of a matrix within `SYMMETRY_TOL |A|` of `A`, i.e. exact up to roundoff. The
 //!   factorisation is always supernodal: faer's automatic choice took the simplicial one for the
-//!   2 m mesh's net block, whose factorisation then took 3.05-3.49 ms against 2.06-2.16 ms
-//!   supernodal (`benches/plant_solver.rs`, 2-core machine, 2026-12-18; at 1 m both 13-14 ms,
-//!   faer picks supernodal there itself);
+//!   2 m mesh's net block, and a whole bordered factorisation (scatter, Cholesky, `W`, Schur
+//!   complement) then took 3.05-3.49 ms against 2.06-2.16 ms supernodal
+//!   (`benches/plant_solver.rs`, 2-core machine, 2026-12-18; at 1 m both 13-14 ms, faer picks
+//!   supernodal there itself);
 //! - otherwise, or if `LLᵀ` finds the symmetric part not positive definite, faer's sparse LU
 //!   (COLAMD column ordering, partial pivoting).
 //!
