@@ -587,7 +587,8 @@ pub fn newton_compare(plant: &Plant) {
 
 /// The thread law's regime of both directions at every Gauss point of the θ-point of `u`
 /// (0 plateau, 1 compressive knee, 2 slack band, 3 taut; knee `N_b / (c A11)` and band
-/// `net.slack_band`), and the Gauss points (element, point) that changed regime since `prev`.
+/// `net.slack_band`), and the Gauss points (element, point) that changed regime since `prev`;
+/// a star marks an element with a node held by the spacecraft (root ring or rod seam).
 fn regime_changes(plant: &Plant, u: &[f64], prev: &mut Vec<[u8; 2]>) {
     let net = &plant.params.net;
     let knee = net.buckling_load / (net.compression_fraction * net.membrane_stiffness());
@@ -609,12 +610,27 @@ fn regime_changes(plant: &Plant, u: &[f64], prev: &mut Vec<[u8; 2]>) {
         .map(|e| [regime(e[0]), regime(e[1])])
         .collect();
     if prev.len() == now.len() {
+        // Elements with a node held by the spacecraft (ring or rod seam) are starred.
+        let n_free = (u.len() - 12) / 3;
+        let mut free = vec![false; plant.state().x.len() / 3];
+        for k in 0..n_free {
+            free[plant.free_slot(k)] = true;
+        }
+        let held = |el: usize| {
+            plant.mesh().elements[el]
+                .nodes
+                .iter()
+                .any(|&n| (3 * n..3 * n + 3).any(|s| !free[s]))
+        };
         let changed: Vec<String> = now
             .iter()
             .zip(prev.iter())
             .enumerate()
             .filter(|(_, (a, b))| a != b)
-            .map(|(i, (a, b))| format!("{}.{}:{:?}->{:?}", i / 9, i % 9, b, a))
+            .map(|(i, (a, b))| {
+                let star = if held(i / 9) { "*" } else { "" };
+                format!("{}{star}.{}:{:?}->{:?}", i / 9, i % 9, b, a)
+            })
             .collect();
         let mut counts = [0usize; 4];
         for r in now.iter().flatten() {
