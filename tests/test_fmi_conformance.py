@@ -116,7 +116,8 @@ def test_whole_plant_under_constant_torque_and_force_matches_closed_form(plant_d
     pocket's eightfold symmetry about y the motion stays a rotation about y and a translation
     along y, so the moment of F about the origin vanishes and L_y(t) = L_y0 + tau_y t, with
     L_x = L_z = 0. The theta-method (theta = 1/(1 + rho_inf) = 0.59) is not exactly
-    angular-momentum conserving: measured 5.7e-5 relative on L_y, asserted 1e-4."""
+    angular-momentum conserving: measured -2.3e-5 relative on L_y (-2.1e-5 at rho_inf 0.6,
+    -2.5e-5 at 0.8), asserted 1e-4."""
     vrs = value_references(plant_dir)
     tau, force = 30.0, 40.0
     s = started(plant_dir, log_capture, start={"net.n_around": 3, "net.n_along": 6})

@@ -89,6 +89,24 @@ def test_roundoff_ensemble_file_perturbs_only_the_target_speed_below_1e_8():
     assert rel[0] == 0.0 and 0.0 < rel[1] < rel[2] <= 2.0000001e-9
 
 
+def test_integrator_study_file_crosses_the_ensemble_with_steps_and_spectral_radii():
+    """tools/sweeps/escape_integrator.toml: the roundoff ensemble's three target speeds, each at
+    internal steps of 5 and 2.5 ms and spectral radii 0.6, 0.7 and 0.8: 18 distinct runs that
+    set nothing else (the defaults, 5 ms and 0.7, among them)."""
+    sweeps = pathlib.Path(__file__).resolve().parents[1] / "tools" / "sweeps"
+    escape = load_scenario("escape")
+    defn = load_sweep(sweeps / "escape_integrator.toml", escape)
+    ensemble = load_sweep(sweeps / "escape_roundoff.toml", escape)
+    speeds = {run.plant["target.v0[2]"] for run in ensemble.runs}
+    keys = {"target.v0[1]", "target.v0[2]", "target.v0[3]", "solver.step", "solver.rho_inf"}
+    combos = set()
+    for run in defn.runs:
+        assert set(run.plant) == keys and not run.controller
+        combos.add((run.plant["target.v0[2]"], run.plant["solver.step"], run.plant["solver.rho_inf"]))
+    assert len(defn.runs) == len(combos) == 18
+    assert combos == {(v, h, r) for v in speeds for h in (0.005, 0.0025) for r in (0.6, 0.7, 0.8)}
+
+
 def test_serial_sweep_metrics_scale_with_the_tilt(serial):
     assert [r["status"] for r in serial] == ["completed"] * 3
     # the PD loop (critically damped about y: zeta = Kd / (2 sqrt(Kp J / 2)) = 1 at the
