@@ -247,6 +247,33 @@ def test_face_contact_metrics_report_the_strike_on_the_spacecraft():
     assert out["face_force_max_N"] == pytest.approx(face.max(), rel=1e-12)
     assert out["first_face_contact_s"] == pytest.approx(18.53, abs=1e-9)  # 18.52 has sin(0) = 0
     assert "face_force_max_N" not in run_metrics(base)
+    assert not any("prestrike" in k for k in run_metrics(base))
+
+
+def test_prestrike_jitter_leaves_out_the_face_strike_s_shake():
+    """The jitter before the face strike: over the tow window up to the last sample before the
+    first face contact. A 2 mm wobble along y all through the tow and a 30 mm jolt from the
+    strike on: the tow jitter is the jolt's, the pre-strike jitter the wobble's amplitude; with
+    no strike it is the tow jitter; with the strike before the tow there is none."""
+    from numpy.lib import recfunctions as rfn
+
+    from netpocket_sim.report import run_metrics
+
+    t = np.linspace(0.0, 20.0, 2001)
+    q = np.tile([1.0, 0.0, 0.0, 0.0], (len(t), 1))
+    r = np.zeros((len(t), 3))
+    r[:, 1] = 2e-3 * np.sin(2 * np.pi * t) + np.where(t >= 18.53, 0.03 * np.sin(np.pi * (t - 18.53) / 1.47), 0.0)
+    base = _run_record(t, q, r, np.zeros(len(t)), (t >= 10.0).astype(np.int32))
+    face = np.where((t >= 18.52) & (t <= 18.60), 6500.0 * np.sin(np.pi * (t - 18.52) / 0.08), 0.0)
+    out = run_metrics(rfn.append_fields(base, "contact.face_force", np.maximum(face, 0.0), usemask=False))
+    # [10, 18.52] s holds whole periods of the wobble: its peaks at +-2 mm are samples
+    assert out["pos_jitter_prestrike_m.y"] == pytest.approx(2e-3, rel=1e-9)
+    assert out["pos_jitter_m.y"] > 0.015
+    assert out["pos_jitter_prestrike_m.x"] == 0.0 and out["att_jitter_prestrike_deg.y"] == 0.0
+    none = run_metrics(rfn.append_fields(base, "contact.face_force", np.zeros(len(t)), usemask=False))
+    assert none["pos_jitter_prestrike_m.y"] == none["pos_jitter_m.y"]
+    early = np.where(t >= 9.5, 1000.0, 0.0)
+    assert not any("prestrike" in k for k in run_metrics(rfn.append_fields(base, "contact.face_force", early, usemask=False)))
 
 
 def test_a_discarded_run_s_partial_last_sample_leaves_the_windowed_rms_to_the_grid():

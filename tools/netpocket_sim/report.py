@@ -142,7 +142,12 @@ def run_metrics(
     Keys: ``<metric>.<axis>`` for per-axis metrics, e.g. ``att_jitter_deg.y``,
     ``pos_rms_m.z``; scalars ``first_contact_s``, ``tow_force_max_N``, ``tow_force_mean_N``,
     ``tow_force_rms_N``, ``t_end_s``, ``t_tow_s`` (start of the window of the jitter, RMS and
-    tow force). Metrics whose signals were not recorded are absent; the
+    tow force). With ``contact.face_force`` recorded: ``face_force_max_N``,
+    ``first_face_contact_s`` (if the target struck the spacecraft's front face) and
+    ``<att|pos>_jitter_prestrike_<unit>.<axis>``, the jitter amplitude over the tow window up to
+    the last sample before the strike (the whole window without one; absent if the strike
+    leaves fewer than 2 tow samples before it): the paper's capture has no strike, and the
+    strike's shake dominates the jitter of the runs that have one. Metrics whose signals were not recorded are absent; the
     impact excursion is NaN-free: absent when no contact happened.
     """
     t = data["time"].astype(float)
@@ -177,6 +182,21 @@ def run_metrics(
     if r is not None:
         errors["pos"] = m.position_error(r, None if r_ref is None else r_ref(t))
     units = {"att": "deg", "pos": "m"}
+    # The target striking the spacecraft's front face (a collision on the spacecraft itself),
+    # which the paper's capture does not have: its first sample, if any.
+    face = data["contact.face_force"].astype(float) if "contact.face_force" in (data.dtype.names or ()) else None
+    strike = None if face is None else np.flatnonzero(face > 0.0)
+    t_strike = float(t[strike[0]]) if strike is not None and strike.size else None
+    # The tow window before the strike: [t_tow, last sample before it] (the whole tow window
+    # without a strike); None if the strike leaves fewer than 2 samples of tow before it.
+    pre_strike_end = None
+    if face is not None:
+        if t_strike is None:
+            pre_strike_end = float(t[-1])
+        else:
+            before = t[(t >= t_tow) & (t < t_strike)]
+            if before.size >= 2:
+                pre_strike_end = float(before[-1])
     # The windowed RMS needs uniform samples: it leaves out a discarded run's last, partial one.
     nu = _uniform_length(t)
     for key, e in errors.items():
@@ -186,6 +206,8 @@ def run_metrics(
             f"{key}_jitter_{u}": m.jitter_amplitude(t, e, t_tow, None),
             f"{key}_rms_{u}": m.windowed_rms(t[:nu], e[:nu], rms_window, t_tow, None),
         }
+        if pre_strike_end is not None:
+            per_axis[f"{key}_jitter_prestrike_{u}"] = m.jitter_amplitude(t, e, t_tow, pre_strike_end)
         if t_c is not None and t_c < t[-1]:
             w = min(windows.impact_window, float(t[-1] - t_c))
             if w > 0:
@@ -202,13 +224,10 @@ def run_metrics(
     if force is not None:
         s = m.force_stats(t, force, t_tow, None)
         out.update(tow_force_max_N=s.max, tow_force_mean_N=s.mean, tow_force_rms_N=s.rms)
-    if "contact.face_force" in (data.dtype.names or ()):
-        # The target striking the spacecraft's front face (a collision on the spacecraft itself).
-        face = data["contact.face_force"].astype(float)
+    if face is not None:
         out["face_force_max_N"] = float(np.max(face)) if face.size else 0.0
-        hit = np.nonzero(face > 0.0)[0]
-        if hit.size:
-            out["first_face_contact_s"] = float(t[hit[0]])
+        if t_strike is not None:
+            out["first_face_contact_s"] = t_strike
     return out
 
 
@@ -217,10 +236,12 @@ _LABELS = {
     "att_jitter_deg": "attitude jitter amplitude, tow (deg)",
     "att_rms_deg": "attitude windowed RMS, tow (deg)",
     "att_impact_deg": "attitude impact excursion (deg)",
+    "att_jitter_prestrike_deg": "attitude jitter amplitude, tow before the face strike (deg)",
     "pos_peak_m": "position error peak (m)",
     "pos_jitter_m": "position jitter amplitude, tow (m)",
     "pos_rms_m": "position windowed RMS, tow (m)",
     "pos_impact_m": "position impact excursion (m)",
+    "pos_jitter_prestrike_m": "position jitter amplitude, tow before the face strike (m)",
     "t_end_s": "end of the run (s)",
     "t_tow_s": "start of the tow window (s)",
     "first_contact_s": "first net-target contact (s)",
