@@ -167,6 +167,14 @@ def _recompute(ctl_fmu, scenario: str, out: pathlib.Path, rows: dict[str, list[f
     np.testing.assert_allclose(rows["attitude jitter amplitude, tow (deg)"], np.ptp(e_att[tow], axis=0) / 2, rtol=1e-3)
     f = col["contact.force_norm"]
     assert rows["contact force while towing, max (N)"][0] == pytest.approx(f[tow].max(), rel=1e-5, abs=1e-12)
+    if "contact.face_force" in col:
+        # the jitter before the face strike: the tow samples before the first face contact
+        # (all of them without one)
+        struck = np.flatnonzero(col["contact.face_force"] > 0.0)
+        pre = tow & (t < (t[struck[0]] if struck.size else np.inf))
+        for label, e in (("position jitter amplitude, tow before the face strike (m)", e_pos),
+                         ("attitude jitter amplitude, tow before the face strike (deg)", e_att)):
+            np.testing.assert_allclose(rows[label], np.ptp(e[pre], axis=0) / 2, rtol=1e-3, atol=1e-15)
     return {"t": t, "e_att": e_att, "e_pos": e_pos, "force": f, "phase": col["phase"]}
 
 
@@ -195,6 +203,8 @@ def test_capture_cli_quick_scenario_holds_every_metric(fmus, tmp_path):
         "position error peak (m)", "position jitter amplitude, tow (m)", "position windowed RMS, tow (m)",
         "attitude impact excursion (deg)", "position impact excursion (m)",
         "contact force while towing, max (N)", "contact force while towing, mean (N)", "first net-target contact (s)",
+        "position jitter amplitude, tow before the face strike (m)",
+        "attitude jitter amplitude, tow before the face strike (deg)",
     }
     assert labels <= set(rows), sorted(labels - set(rows))
     rec = _recompute(fmus[1], "quick", tmp_path, rows)
