@@ -147,8 +147,8 @@ def run_metrics(
     ``<att|pos>_jitter_prestrike_<unit>.<axis>``, the jitter amplitude over the tow window up to
     the last sample before the strike (the whole window without one; absent if the strike
     leaves fewer than 2 tow samples before it): the paper's capture has no strike, and the
-    strike's shake dominates the jitter of the runs that have one. Metrics whose signals were not recorded are absent; the
-    impact excursion is NaN-free: absent when no contact happened.
+    strike's shake dominates the jitter of the runs that have one. Metrics whose signals were
+    not recorded are absent; the impact excursion is NaN-free: absent when no contact happened.
     """
     t = data["time"].astype(float)
     out: dict[str, float] = {"t_end_s": float(t[-1])}
