@@ -35,8 +35,14 @@
 //!   complement) then took 3.05-3.49 ms against 2.06-2.16 ms supernodal
 //!   (`benches/plant_solver.rs`, 2-core machine, 2026-12-18; at 1 m both 13-14 ms, faer picks
 //!   supernodal there itself);
-//! - otherwise, or if `LLᵀ` finds the symmetric part not positive definite, faer's sparse LU
-//!   (COLAMD column ordering, partial pivoting).
+//! - otherwise (friction in contact), or if `LLᵀ` finds the symmetric part not positive
+//!   definite, the LU on the Cholesky's pattern with pivoting inside the supernodes
+//!   ([`super::symmetric_lu`]): on the 2 m capture matrices at 7 s and 7.25 s a whole bordered
+//!   factorisation took 2.3-2.6 ms against 4.6-5.0 ms with faer's LU (`benches/plant_solver.rs`,
+//!   2-core machine, 2026-12-18), whose George-Ng fill bound is that of `Aᵀ A`. Over a 20 s
+//!   escape run its pivots stayed above 4.5e-6 times the largest entry and its `L` below 1,930;
+//! - if that restricted pivoting is refused (a pivot below its floor, `L` growing beyond its
+//!   limit), faer's sparse LU (COLAMD column ordering, partial pivoting).
 //!
 //! Should `A11` fail both (singular), the whole matrix is factorised by faer's sparse LU instead
 //! (the former solver; slower, same result). A matrix of at most `2 BORDER` unknowns is
@@ -71,6 +77,9 @@ use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, Symbolic
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, Mat, MatMut, Par, Side};
+
+use super::symmetric_lu::NumericSymmetricLu;
+use super::symmetric_lu::SymbolicSymmetricLu;
 
 // Sequential throughout (faer is built without rayon, see the workspace Cargo.toml): on these
 // matrices threads cost more than they bring, and the FMU must not start a pool in its host.
@@ -221,6 +230,8 @@ struct SymbolicEntry {
     llt: Option<Arc<SymbolicCholesky<usize>>>,
     /// LU analysis (on first use).
     lu: Option<Arc<SymbolicLu<usize>>>,
+    /// The LU on the Cholesky's pattern (on first use; structurally symmetric patterns only).
+    symmetric_lu: Option<Arc<SymbolicSymmetricLu>>,
     /// The numeric factorisations' workspace (LU or Cholesky) and the requirement it was sized
     /// for, kept across the factorisations of one analysis: allocated fresh (several MB at
     /// 2 m) it cost fresh pages at every factorisation.
@@ -360,6 +371,7 @@ impl SymbolicEntry {
             transpose,
             llt: None,
             lu: None,
+            symmetric_lu: None,
             scratch: None,
             lu_pool: LuPool::default(),
         })
@@ -403,6 +415,42 @@ impl SymbolicEntry {
         Ok(self.lu.clone().expect("set above"))
     }
 
+    /// The supernodal Cholesky analysis of `A11`'s pattern (AMD ordering), computed on first use.
+    fn llt_symbolic(&mut self) -> Result<Arc<SymbolicCholesky<usize>>, String> {
+        if self.llt.is_none() {
+            // Supernodal whatever faer's flop-ratio heuristic says (see the module docs).
+            let params = CholeskySymbolicParams {
+                supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+                ..Default::default()
+            };
+            let s = factorize_symbolic_cholesky(
+                self.a11.as_ref(),
+                Side::Lower,
+                SymmetricOrdering::Amd,
+                params,
+            )
+            .map_err(|e| format!("newton matrix: symbolic Cholesky failed ({e:?})"))?;
+            self.llt = Some(Arc::new(s));
+        }
+        Ok(self.llt.clone().expect("set above"))
+    }
+
+    /// The LU of `A11` on its Cholesky pattern ([`symmetric_lu`]) if its pattern is
+    /// structurally symmetric and the restricted pivoting is accepted; `None` otherwise.
+    fn try_symmetric_lu(&mut self, a11: &[f64]) -> Result<Option<NetBlock>, String> {
+        if self.transpose.is_none() {
+            return Ok(None);
+        }
+        if self.symmetric_lu.is_none() {
+            let llt = self.llt_symbolic()?;
+            self.symmetric_lu = Some(Arc::new(SymbolicSymmetricLu::new(self.a11.as_ref(), &llt)?));
+        }
+        let symbolic = self.symmetric_lu.clone().expect("set above");
+        Ok(symbolic
+            .factorise(a11)?
+            .map(|numeric| NetBlock::SymmetricLu(symbolic, numeric)))
+    }
+
     /// The Cholesky factor of the symmetric part of `A11` if `A11` is symmetric to roundoff
     /// and that part positive definite; `None` otherwise.
     fn try_llt(&mut self, a11: &[f64]) -> Result<Option<NetBlock>, String> {
@@ -420,22 +468,7 @@ impl SymbolicEntry {
             .zip(tr)
             .map(|(v, &q)| 0.5 * (v + a11[q]))
             .collect();
-        if self.llt.is_none() {
-            // Supernodal whatever faer's flop-ratio heuristic says (see the module docs).
-            let params = CholeskySymbolicParams {
-                supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
-                ..Default::default()
-            };
-            let s = factorize_symbolic_cholesky(
-                self.a11.as_ref(),
-                Side::Lower,
-                SymmetricOrdering::Amd,
-                params,
-            )
-            .map_err(|e| format!("newton matrix: symbolic Cholesky failed ({e:?})"))?;
-            self.llt = Some(Arc::new(s));
-        }
-        let symbolic = self.llt.clone().expect("set above");
+        let symbolic = self.llt_symbolic()?;
         let m = SparseColMatRef::new(self.a11.as_ref(), &sym);
         let par = Par::Seq;
         let mut values = vec![0.0; symbolic.len_val()];
@@ -538,6 +571,8 @@ impl std::fmt::Debug for SymbolicCache {
 enum NetBlock {
     /// Cholesky of its symmetric part.
     Llt(Arc<SymbolicCholesky<usize>>, Vec<f64>),
+    /// LU on the Cholesky's pattern, pivoting within the supernodes.
+    SymmetricLu(Arc<SymbolicSymmetricLu>, NumericSymmetricLu),
     /// LU with partial pivoting; its numeric storage goes back to the pool when dropped.
     Lu(Arc<SymbolicLu<usize>>, Box<NumericLu<usize, f64>>, LuPool),
 }
@@ -557,8 +592,13 @@ impl Drop for NetBlock {
 impl NetBlock {
     /// `rhs <- A11⁻¹ rhs`.
     fn solve_in_place(&self, rhs: MatMut<'_, f64>) -> Result<(), String> {
+        if let NetBlock::SymmetricLu(symbolic, numeric) = self {
+            symbolic.solve_in_place(numeric, rhs);
+            return Ok(());
+        }
         let par = Par::Seq;
         let req = match self {
+            NetBlock::SymmetricLu(..) => unreachable!("solved above"),
             NetBlock::Llt(symbolic, _) => symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par),
             NetBlock::Lu(symbolic, ..) => symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par),
         };
@@ -571,6 +611,7 @@ impl NetBlock {
             }
             NetBlock::Lu(symbolic, numeric, _) => LuRef::new_unchecked(symbolic, numeric)
                 .solve_in_place_with_conj(Conj::No, rhs, par, stack),
+            NetBlock::SymmetricLu(..) => unreachable!("solved above"),
         }
         Ok(())
     }
@@ -599,6 +640,7 @@ impl std::fmt::Debug for Factorised {
             self.border,
             match self.net {
                 NetBlock::Llt(..) => "Cholesky",
+                NetBlock::SymmetricLu(..) => "LU on the Cholesky pattern",
                 NetBlock::Lu(..) => "LU",
             }
         )
@@ -670,7 +712,11 @@ impl Factorised {
         let (n, b) = (e.n, e.border);
         let n1 = n - b;
         let a11_vals = &vals[..e.nnz11];
-        let net = match e.try_llt(a11_vals)? {
+        let block = match e.try_llt(a11_vals)? {
+            Some(block) => Some(block),
+            None => e.try_symmetric_lu(a11_vals)?,
+        };
+        let net = match block {
             Some(block) => block,
             None => {
                 let symbolic = e.symbolic_lu()?;
@@ -902,6 +948,16 @@ mod tests {
         t
     }
 
+    /// The address of the LU analysis `entry` holds (the LU on the Cholesky pattern's, or
+    /// faer's): equal addresses, the same analysis.
+    fn lu_analysis_of(entry: &SymbolicEntry) -> usize {
+        match (&entry.symmetric_lu, &entry.lu) {
+            (Some(s), _) => Arc::as_ptr(s) as usize,
+            (None, Some(l)) => Arc::as_ptr(l) as usize,
+            (None, None) => panic!("no LU analysis"),
+        }
+    }
+
     #[test]
     fn bordered_solve_matches_a_dense_lu_and_follows_a_pattern_change() {
         let n = 40;
@@ -925,7 +981,14 @@ mod tests {
             }
             let f = Factorised::new(n, &t, &cache).unwrap();
             assert_eq!(f.border, BORDER);
-            assert!(matches!(f.net, NetBlock::Lu(..)), "nonsymmetric A11: LU");
+            // Rounds 2 and 3 couple (0, 20) one way only: not structurally symmetric.
+            let symmetric_pattern = !(2..=3).contains(&round);
+            assert_eq!(
+                matches!(f.net, NetBlock::SymmetricLu(..)),
+                symmetric_pattern,
+                "round {round}: {f:?}"
+            );
+            assert_eq!(matches!(f.net, NetBlock::Lu(..)), !symmetric_pattern);
             let mut x = b.clone();
             f.solve(&mut x).unwrap();
             let err = error_against_dense(n, &t, &b, &x);
@@ -935,9 +998,9 @@ mod tests {
             );
             assert!(relative_residual(n, &t, &x, &b) < 1e-15);
             let slots = cache.0.lock().unwrap();
-            let lu = slots.bordered.as_ref().unwrap().lu.clone().unwrap();
+            let lu = lu_analysis_of(slots.bordered.as_ref().unwrap());
             if round >= 2 {
-                let kept = Arc::ptr_eq(&lu, lu_analysis.as_ref().unwrap());
+                let kept = Some(lu) == lu_analysis;
                 assert_eq!(kept, round == 3, "round {round}: analysis kept {kept}");
             }
             lu_analysis = Some(lu);
@@ -948,7 +1011,9 @@ mod tests {
     fn reused_lu_storage_and_workspace_give_the_bits_of_a_fresh_factorisation() {
         let n = 40;
         let cache = SymbolicCache::default();
-        let first = bordered_matrix(n, 7);
+        // One coupling without its transpose: not structurally symmetric, so faer's LU serves.
+        let mut first = bordered_matrix(n, 7);
+        first.push((0, 10, 0.2));
         // The same pattern with other values.
         let second: Vec<(usize, usize, f64)> = first
             .iter()
@@ -1030,9 +1095,9 @@ mod tests {
                 .unwrap();
             assert_eq!(x, y, "round {round}");
             let slots = cache.0.lock().unwrap();
-            let lu = slots.bordered.as_ref().unwrap().lu.clone().unwrap();
-            if let Some(prev) = &lu_analysis {
-                assert_eq!(Arc::ptr_eq(&lu, prev), round == 1, "round {round}");
+            let lu = lu_analysis_of(slots.bordered.as_ref().unwrap());
+            if let Some(prev) = lu_analysis {
+                assert_eq!(lu == prev, round == 1, "round {round}");
             }
             lu_analysis = Some(lu);
         }
@@ -1101,12 +1166,12 @@ mod tests {
         f.solve(&mut x).unwrap();
         assert!(error_against_dense(n, &t, &b, &x) < 1e-13);
         assert!(relative_residual(n, &t, &x, &b) < 1e-15);
-        // Symmetric but indefinite A11 (one diagonal entry negated): LLᵀ refuses, LU serves,
+        // Symmetric but indefinite A11 (one diagonal entry negated): LLᵀ refuses, an LU serves,
         // and the answer is still the dense one.
         let mut t_ind = t.clone();
         t_ind.push((5, 5, -20.0));
         let f = Factorised::new(n, &t_ind, &cache).unwrap();
-        assert!(matches!(f.net, NetBlock::Lu(..)), "{f:?}");
+        assert!(!matches!(f.net, NetBlock::Llt(..)), "{f:?}");
         let mut x = b.clone();
         f.solve(&mut x).unwrap();
         assert!(error_against_dense(n, &t_ind, &b, &x) < 1e-12);
@@ -1193,6 +1258,11 @@ mod tests {
             assert_eq!(
                 matches!(f.net, NetBlock::Llt(..)),
                 cholesky,
+                "{case}: {f:?}"
+            );
+            assert_eq!(
+                matches!(f.net, NetBlock::SymmetricLu(..)),
+                !cholesky,
                 "{case}: {f:?}"
             );
             let mut x = b.clone();

@@ -36,6 +36,7 @@ pub mod helpers;
 pub mod linear_solver;
 pub mod net_contact;
 pub mod root_face;
+pub mod symmetric_lu;
 
 use std::sync::Arc;
 
