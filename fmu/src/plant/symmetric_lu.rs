@@ -441,6 +441,9 @@ impl SymbolicSymmetricLu {
         let n = self.n;
         let mut x: Vec<f64> = (0..n).map(|i| rhs[(self.perm[i], 0)]).collect();
         let mut seg = Vec::with_capacity(self.max_cols());
+        // x(R_s), gathered once per supernode so that the panel products run over contiguous
+        // columns.
+        let mut gathered = vec![0.0; self.max_rows];
         for s in 0..self.supernodes() {
             let (f, ns, nr) = self.shape(s);
             let ld = ns + nr;
@@ -455,14 +458,19 @@ impl SymbolicSymmetricLu {
                 }
             }
             x[f..f + ns].copy_from_slice(&seg);
-            let rs = self.rows_of(s);
+            if nr == 0 {
+                continue;
+            }
+            let g = &mut gathered[..nr];
+            g.fill(0.0);
             for (j, &yj) in seg.iter().enumerate() {
-                if yj != 0.0 {
-                    let colj = &panel[j * ld + ns..(j + 1) * ld];
-                    for (&r, &l) in rs.iter().zip(colj) {
-                        x[r] -= l * yj;
-                    }
+                let colj = &panel[j * ld + ns..(j + 1) * ld];
+                for (gi, &l) in g.iter_mut().zip(colj) {
+                    *gi += l * yj;
                 }
+            }
+            for (&r, &gi) in self.rows_of(s).iter().zip(g.iter()) {
+                x[r] -= gi;
             }
         }
         for s in (0..self.supernodes()).rev() {
@@ -470,11 +478,16 @@ impl SymbolicSymmetricLu {
             let ld = ns + nr;
             let block = &lu.values[self.offset[s]..self.offset[s + 1]];
             let (panel, ut) = block.split_at(ld * ns);
-            let rs = self.rows_of(s);
-            for r in 0..ns {
-                let row = &ut[r * nr..(r + 1) * nr];
-                let dot: f64 = row.iter().zip(rs).map(|(u, &q)| u * x[q]).sum();
-                x[f + r] -= dot;
+            if nr > 0 {
+                let g = &mut gathered[..nr];
+                for (gi, &r) in g.iter_mut().zip(self.rows_of(s)) {
+                    *gi = x[r];
+                }
+                for r in 0..ns {
+                    let row = &ut[r * nr..(r + 1) * nr];
+                    let dot: f64 = row.iter().zip(g.iter()).map(|(u, xr)| u * xr).sum();
+                    x[f + r] -= dot;
+                }
             }
             for j in (0..ns).rev() {
                 let colj = &panel[j * ld..j * ld + ns];
