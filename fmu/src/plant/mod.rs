@@ -782,7 +782,7 @@ impl Plant {
     }
 
     /// The `(row, col)` keys ([`pattern_key`]) of the values the element loop assembles, in its
-    /// order: for each element, its 12 x 12 slot pairs, each by [`block_entries`]. The columns
+    /// order: for each element, the entries of [`element_entries`]. The columns
     /// and widths of the slot maps depend only on the slot roles, so the pattern is fixed.
     fn element_keys(&self) -> Vec<u64> {
         let maps: Vec<SlotMap> = (0..self.state.x.len() / 3)
@@ -790,11 +790,12 @@ impl Plant {
             .collect();
         let mut keys = Vec::with_capacity(self.mesh.elements.len() * VALUES_PER_ELEMENT);
         for me in &self.mesh.elements {
-            for (_, _, ma, mb) in slot_pairs(&maps, me) {
-                block_entries(ma, mb, &Matrix3::zeros(), |i, j, _| {
-                    keys.push(pattern_key(i, j))
-                });
-            }
+            element_entries(
+                &maps,
+                me,
+                |_, _| Matrix3::zeros(),
+                |i, j, _| keys.push(pattern_key(i, j)),
+            );
         }
         keys
     }
@@ -1850,9 +1851,9 @@ fn largest_magnitude(values: impl Iterator<Item = f64>) -> f64 {
 /// count (a restored FMU state resumes bit-identically whatever it is).
 pub const ELEMENT_RUNS: usize = 4;
 
-/// Matrix values of one element, about: 144 slot pairs of 3 x 3, a quarter more for the
-/// slave slots' wider blocks (a capacity hint).
-const VALUES_PER_ELEMENT: usize = 1620;
+/// Matrix values of one element at most: 144 slot pairs of 3 x 3 when all its slots are free
+/// (fewer with slave slots, see [`element_entries`]; a capacity hint).
+const VALUES_PER_ELEMENT: usize = 1296;
 
 /// What one run of elements adds to the net rows.
 struct ElementPart {
@@ -1970,7 +1971,7 @@ impl NetElements {
                 NEWTON_BENDING_TANGENT,
             );
             if let Some(maps) = maps {
-                for (a, b, ma, mb) in slot_pairs(maps, me) {
+                let block = |a: usize, b: usize| {
                     let mab = rho * table.unit_mass[a][b];
                     let mut blk = Matrix3::zeros();
                     for i in 0..3 {
@@ -1979,8 +1980,9 @@ impl NetElements {
                         }
                         blk[(i, i)] += mab;
                     }
-                    block_entries(ma, mb, &blk, |_, _, v| values.push(v));
-                }
+                    blk
+                };
+                element_entries(maps, me, block, |_, _, v| values.push(v));
             }
             for a in 0..12 {
                 let g = 9 * me.nodes[a / 3] + 3 * (a % 3);
@@ -1994,15 +1996,86 @@ impl NetElements {
     }
 }
 
-/// The 12 x 12 slot pairs `(a, b, map of a, map of b)` of element `me` (local slot `a` is
-/// coordinate `a % 3` of node `a / 3`), in the one order that both the element loop's values
-/// and [`Plant::element_keys`] follow.
-fn slot_pairs<'m>(
-    maps: &'m [SlotMap],
-    me: &'m MeshElement,
-) -> impl Iterator<Item = (usize, usize, &'m SlotMap, &'m SlotMap)> + 'm {
-    let map = move |a: usize| &maps[3 * me.nodes[a / 3] + a % 3];
-    (0..12).flat_map(move |a| (0..12).map(move |b| (a, b, map(a), map(b))))
+/// The entries `(row, col, value)` of `Σ_ab G_aᵀ B_ab G_b` over the 12 x 12 slot pairs of element
+/// `me` (local slot `a` is coordinate `a % 3` of node `a / 3`; `block(a, b)` is the 3x3 block
+/// `B_ab`), in a fixed order that depends only on the slots' roles, which
+/// [`Plant::element_keys`] relies on:
+///
+/// - the blocks between free slots, pair by pair (3 x 3 each);
+/// - for each free slot `a`, its coupling to the spacecraft summed over the element's slave
+///   slots: the row block `Σ_b B_ab G_b` (3 x 6), then the column block `Σ_b G_bᵀ B_ba` (6 x 3);
+/// - the spacecraft's block summed over the slave pairs, `Σ_ab G_aᵀ B_ab G_b` (6 x 6).
+///
+/// Every slave slot follows the spacecraft, so summing before emitting gives the same matrix
+/// as one block per slot pair with fewer entries: at 2 m 138,096 values, 45 % of the 306,576 of
+/// the pair by pair form, since 152 of the 504 slots are slaves.
+fn element_entries(
+    maps: &[SlotMap],
+    me: &MeshElement,
+    block: impl Fn(usize, usize) -> Matrix3<f64>,
+    mut put: impl FnMut(usize, usize, f64),
+) {
+    let map = |a: usize| &maps[3 * me.nodes[a / 3] + a % 3];
+    let (mut free, mut slave) = ([0usize; 12], [0usize; 12]);
+    let (mut n_free, mut n_slave) = (0, 0);
+    for a in 0..12 {
+        if map(a).free {
+            free[n_free] = a;
+            n_free += 1;
+        } else {
+            slave[n_slave] = a;
+            n_slave += 1;
+        }
+    }
+    let (free, slave) = (&free[..n_free], &slave[..n_slave]);
+    for &a in free {
+        for &b in free {
+            let blk = block(a, b);
+            let (ca, cb) = (map(a).col, map(b).col);
+            for i in 0..3 {
+                for j in 0..3 {
+                    put(ca + i, cb + j, blk[(i, j)]);
+                }
+            }
+        }
+    }
+    let Some(&first) = slave.first() else {
+        return;
+    };
+    let isc = map(first).col;
+    for &a in free {
+        let ca = map(a).col;
+        let mut row = SMatrix::<f64, 3, 6>::zeros();
+        let mut col = SMatrix::<f64, 6, 3>::zeros();
+        for &b in slave {
+            let g = &map(b).g;
+            row += block(a, b) * g;
+            col += g.transpose() * block(b, a);
+        }
+        for i in 0..3 {
+            for j in 0..6 {
+                put(ca + i, isc + j, row[(i, j)]);
+            }
+        }
+        for i in 0..6 {
+            for j in 0..3 {
+                put(isc + i, ca + j, col[(i, j)]);
+            }
+        }
+    }
+    let mut body = SMatrix::<f64, 6, 6>::zeros();
+    for &a in slave {
+        let mut row = SMatrix::<f64, 3, 6>::zeros();
+        for &b in slave {
+            row += block(a, b) * map(b).g;
+        }
+        body += map(a).g.transpose() * row;
+    }
+    for i in 0..6 {
+        for j in 0..6 {
+            put(isc + i, isc + j, body[(i, j)]);
+        }
+    }
 }
 
 /// Pushes `G_aᵀ B G_b` for the 3x3 block `B` between slots a and b.
