@@ -2043,6 +2043,10 @@ fn element_entries(
         return;
     };
     let isc = map(first).col;
+    debug_assert!(
+        slave.iter().all(|&b| map(b).col == isc),
+        "every slave slot follows the spacecraft"
+    );
     for &a in free {
         let ca = map(a).col;
         let mut row = SMatrix::<f64, 3, 6>::zeros();

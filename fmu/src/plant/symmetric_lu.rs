@@ -224,12 +224,13 @@ impl SymbolicSymmetricLu {
         let mut pivot = vec![0usize; self.n];
         let mut pivot_inv = vec![0usize; self.n];
         let max_cols = self.max_cols();
-        let mut mem = MemBuffer::new(lu_in_place_scratch::<usize, f64>(
+        let mut mem = MemBuffer::try_new(lu_in_place_scratch::<usize, f64>(
             max_cols,
             max_cols,
             Par::Seq,
             Default::default(),
-        ));
+        ))
+        .map_err(|_| "symmetric LU: out of memory for the factorisation".to_string())?;
         let mut update = vec![0.0; self.max_rows * self.max_rows];
         let mut relative = vec![0usize; self.max_rows];
         let floor = PIVOT_FLOOR * scale;
