@@ -594,26 +594,31 @@ impl Drop for NetBlock {
 impl NetBlock {
     /// `rhs <- A11⁻¹ rhs`.
     fn solve_in_place(&self, rhs: MatMut<'_, f64>) -> Result<(), String> {
-        if let NetBlock::SymmetricLu(symbolic, numeric) = self {
-            symbolic.solve_in_place(numeric, rhs);
-            return Ok(());
-        }
         let par = Par::Seq;
-        let req = match self {
-            NetBlock::SymmetricLu(..) => unreachable!("solved above"),
-            NetBlock::Llt(symbolic, _) => symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par),
-            NetBlock::Lu(symbolic, ..) => symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par),
+        let workspace = |req: StackReq| {
+            MemBuffer::try_new(req)
+                .map_err(|_| "newton matrix: out of memory for the solve".to_string())
         };
-        let mut mem = MemBuffer::try_new(req)
-            .map_err(|_| "newton matrix: out of memory for the solve".to_string())?;
-        let stack = MemStack::new(&mut mem);
         match self {
+            NetBlock::SymmetricLu(symbolic, numeric) => symbolic.solve_in_place(numeric, rhs),
             NetBlock::Llt(symbolic, values) => {
-                LltRef::new(symbolic, values).solve_in_place_with_conj(Conj::No, rhs, par, stack)
+                let mut mem = workspace(symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par))?;
+                LltRef::new(symbolic, values).solve_in_place_with_conj(
+                    Conj::No,
+                    rhs,
+                    par,
+                    MemStack::new(&mut mem),
+                )
             }
-            NetBlock::Lu(symbolic, numeric, _) => LuRef::new_unchecked(symbolic, numeric)
-                .solve_in_place_with_conj(Conj::No, rhs, par, stack),
-            NetBlock::SymmetricLu(..) => unreachable!("solved above"),
+            NetBlock::Lu(symbolic, numeric, _) => {
+                let mut mem = workspace(symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par))?;
+                LuRef::new_unchecked(symbolic, numeric).solve_in_place_with_conj(
+                    Conj::No,
+                    rhs,
+                    par,
+                    MemStack::new(&mut mem),
+                )
+            }
         }
         Ok(())
     }

@@ -77,6 +77,8 @@ pub struct SymbolicSymmetricLu {
     entry_dest: Vec<usize>,
     /// Largest `nr` of a supernode (the update buffer is `nr x nr`).
     max_rows: usize,
+    /// Largest `ns` of a supernode (its diagonal block is `ns x ns`).
+    max_cols: usize,
 }
 
 /// The numeric factors of one matrix.
@@ -114,7 +116,7 @@ impl SymbolicSymmetricLu {
         let mut owner = vec![0; n];
         let mut offset = Vec::with_capacity(count + 1);
         let mut len = 0;
-        let mut max_rows = 0;
+        let (mut max_rows, mut max_cols) = (0, 0);
         for s in 0..count {
             let (f, l) = (sn.supernode_begin()[s], sn.supernode_end()[s]);
             let pattern = sn.supernode(s).pattern();
@@ -126,6 +128,7 @@ impl SymbolicSymmetricLu {
             let (ns, nr) = (l - f, pattern.len());
             len += (ns + nr) * ns + nr * ns;
             max_rows = max_rows.max(nr);
+            max_cols = max_cols.max(ns);
         }
         begin.push(n);
         offset.push(len);
@@ -140,6 +143,7 @@ impl SymbolicSymmetricLu {
             offset,
             entry_dest: Vec::new(),
             max_rows,
+            max_cols,
         };
         let mut dest = Vec::with_capacity(a.compute_nnz());
         for j in 0..n {
@@ -223,16 +227,17 @@ impl SymbolicSymmetricLu {
         }
         let mut pivot = vec![0usize; self.n];
         let mut pivot_inv = vec![0usize; self.n];
-        let max_cols = self.max_cols();
         let mut mem = MemBuffer::try_new(lu_in_place_scratch::<usize, f64>(
-            max_cols,
-            max_cols,
+            self.max_cols,
+            self.max_cols,
             Par::Seq,
             Default::default(),
         ))
         .map_err(|_| "symmetric LU: out of memory for the factorisation".to_string())?;
         let mut update = vec![0.0; self.max_rows * self.max_rows];
         let mut relative = vec![0usize; self.max_rows];
+        // A supernode's `Uᵀ` panel before its columns are permuted.
+        let mut unpermuted = vec![0.0; self.max_rows * self.max_cols];
         let floor = PIVOT_FLOOR * scale;
         for s in 0..self.supernodes() {
             let (f, ns, nr) = self.shape(s);
@@ -275,14 +280,13 @@ impl SymbolicSymmetricLu {
                 return Ok(None);
             }
             // U12 = L11⁻¹ Q S12, stored as its transpose: Q permutes Uᵀ's columns.
-            let mut ut = MatMut::from_column_major_slice_mut(ut, nr, ns);
-            let original: Vec<f64> = ut.rb().col_iter().flat_map(|c| c.iter().copied()).collect();
+            let original = &mut unpermuted[..nr * ns];
+            original.copy_from_slice(ut);
             for k in 0..ns {
                 let from = pivot[f + k];
-                for i in 0..nr {
-                    ut[(i, k)] = original[from * nr + i];
-                }
+                ut[k * nr..(k + 1) * nr].copy_from_slice(&original[from * nr..(from + 1) * nr]);
             }
+            let mut ut = MatMut::from_column_major_slice_mut(ut, nr, ns);
             solve_unit_lower_triangular_in_place(diag, ut.rb_mut().transpose_mut(), Par::Seq);
             // The update L21 U12 (nr x nr), subtracted where it belongs.
             let mut c = MatMut::from_column_major_slice_mut(&mut update[..nr * nr], nr, nr);
@@ -372,7 +376,7 @@ impl SymbolicSymmetricLu {
                 x[i * k + c] = rhs[(self.perm[i], c)];
             }
         }
-        let mut seg = vec![0.0; self.max_cols() * k];
+        let mut seg = vec![0.0; self.max_cols * k];
         let mut gathered = vec![0.0; self.max_rows * k];
         // Forward: y_s = L11⁻¹ Q_s (b_s - Σ L_sd y_d).
         for s in 0..self.supernodes() {
@@ -429,19 +433,12 @@ impl SymbolicSymmetricLu {
         }
     }
 
-    fn max_cols(&self) -> usize {
-        (0..self.supernodes())
-            .map(|s| self.shape(s).1)
-            .max()
-            .unwrap_or(0)
-    }
-
     /// [`SymbolicSymmetricLu::solve_in_place`] for one right-hand side, in scalar loops (the
     /// dense kernels' set-up costs more than these short columns).
     fn solve_one(&self, lu: &NumericSymmetricLu, mut rhs: MatMut<'_, f64>) {
         let n = self.n;
         let mut x: Vec<f64> = (0..n).map(|i| rhs[(self.perm[i], 0)]).collect();
-        let mut seg = Vec::with_capacity(self.max_cols());
+        let mut seg = Vec::with_capacity(self.max_cols);
         // x(R_s), gathered once per supernode so that the panel products run over contiguous
         // columns.
         let mut gathered = vec![0.0; self.max_rows];
@@ -586,6 +583,13 @@ mod tests {
         y
     }
 
+    /// `max |a_i - b_i|`.
+    fn max_difference(a: &[f64], b: &[f64]) -> f64 {
+        a.iter()
+            .zip(b)
+            .fold(0.0f64, |e, (a, b)| e.max((a - b).abs()))
+    }
+
     #[test]
     fn solves_an_unsymmetric_grid_matrix_to_roundoff() {
         for (m, dominance) in [(1, 10.0), (4, 12.0), (9, 9.0), (14, 6.0)] {
@@ -595,10 +599,7 @@ mod tests {
             let x: Vec<f64> = (0..n).map(|i| ((i * 37 % 11) as f64) - 5.0).collect();
             let mut b = apply(n, &cp, &ri, &v, &x);
             sym.solve_in_place(&lu, MatMut::from_column_major_slice_mut(&mut b, n, 1));
-            let err = x
-                .iter()
-                .zip(&b)
-                .fold(0.0f64, |e, (a, b)| e.max((a - b).abs()));
+            let err = max_difference(&x, &b);
             assert!(err < 1e-11, "m {m}: error {err:.2e}");
         }
     }
@@ -623,10 +624,7 @@ mod tests {
             b.extend(apply(n, &cp, &ri, &v, &xs[c * n..(c + 1) * n]));
         }
         sym.solve_in_place(&lu, MatMut::from_column_major_slice_mut(&mut b, n, k));
-        let err = xs
-            .iter()
-            .zip(&b)
-            .fold(0.0f64, |e, (a, b)| e.max((a - b).abs()));
+        let err = max_difference(&xs, &b);
         assert!(err < 1e-8, "error {err:.2e}");
     }
 
