@@ -42,6 +42,12 @@ thread_local! {
     static PAIRS: RefCell<TangentPairs> = RefCell::new(TangentPairs::default());
 }
 
+/// Runs `f` with this thread's buffer of tangent pairs, the one [`element_force`] takes (its
+/// contents are scratch; a kernel clears it before use).
+pub fn with_tangent_pairs<R>(f: impl FnOnce(&mut TangentPairs) -> R) -> R {
+    PAIRS.with_borrow_mut(f)
+}
+
 /// Nodal coordinates of one element by shape slot: `e[3 k + j]` is node `k`'s vector `j`
 /// (0: position r (m), 1: slope r_x (-), 2: slope r_y (-)).
 pub type ElementCoords = [[f64; 3]; N_SHAPE];
@@ -120,7 +126,7 @@ fn v3(a: &[f64; 3]) -> Vector3<f64> {
 
 /// The five position gradients `[r_x, r_y, r_xx, r_yy, r_xy] = Σ_k S_(·)[k] e_k` of coordinates
 /// `e` at sample `s`, in one pass over the slots (each sum in slot order).
-#[inline]
+#[inline(always)]
 fn gradients(s: &ShapeSample, e: &ElementCoords) -> [Vector3<f64>; 5] {
     let mut r = [[0.0; 3]; 5];
     for k in 0..N_SHAPE {
@@ -143,6 +149,7 @@ struct SlotPairParts {
 }
 
 /// Writes `of(a)` into slot `a` of the 36-vector `v` (`v[3 a + c]`), for every slot.
+#[inline(always)]
 fn fill_slots(v: &mut [f64], of: impl Fn(usize) -> Vector3<f64>) {
     for a in 0..N_SHAPE {
         v[3 * a..3 * a + 3].copy_from_slice(of(a).as_slice());
@@ -165,6 +172,7 @@ fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 impl Kinematics {
     /// The kinematics at sample `s`; `floor` (the [`COLLAPSE_FLOOR`] share of the reference
     /// `|r0_x × r0_y|`, 0 for the reference itself) regularises the normal's length.
+    #[inline(always)]
     fn new(s: &ShapeSample, e: &ElementCoords, floor: f64) -> Self {
         let [rx, ry, rxx, ryy, rxy] = gradients(s, e);
         let n = rx.cross(&ry);
@@ -287,15 +295,18 @@ pub fn internal_force_with(
     tangent: Option<(&mut ElementMatrix, TangentRequest)>,
     bending: BendingTangent,
 ) -> f64 {
-    forces_and_energy(
-        table, reference, material, e, e_dot, beta, force, tangent, bending, true,
-    )
+    with_tangent_pairs(|pairs| {
+        forces_and_energy(
+            table, reference, material, e, e_dot, beta, force, tangent, bending, true, pairs,
+        )
+    })
 }
 
 /// As [`internal_force_with`] without the strain energy, for one concrete material (no dynamic
 /// dispatch, and the energy's transcendental functions are not evaluated): the Newton loop's
 /// element kernel.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 pub fn element_force<M: PlateMaterial>(
     table: &ElementTable,
     reference: &ElementReference,
@@ -306,16 +317,17 @@ pub fn element_force<M: PlateMaterial>(
     force: &mut ElementVector,
     tangent: Option<(&mut ElementMatrix, TangentRequest)>,
     bending: BendingTangent,
+    pairs: &mut TangentPairs,
 ) {
     forces_and_energy(
-        table, reference, material, e, e_dot, beta, force, tangent, bending, false,
+        table, reference, material, e, e_dot, beta, force, tangent, bending, false, pairs,
     );
 }
 
 /// The element kernel behind [`internal_force_with`] and [`element_force`]; the strain energy
 /// (J) is summed only `with_energy` (else 0 is returned).
 #[allow(clippy::too_many_arguments)]
-#[inline]
+#[inline(always)]
 fn forces_and_energy<M: PlateMaterial + ?Sized>(
     table: &ElementTable,
     reference: &ElementReference,
@@ -327,6 +339,7 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
     tangent: Option<(&mut ElementMatrix, TangentRequest)>,
     bending: BendingTangent,
     with_energy: bool,
+    pairs: &mut TangentPairs,
 ) -> f64 {
     let mut energy = 0.0;
     // The tangent's parts of the form `A ⊗ I3` and `A_ab ⊗ skew(v_ab)` (slot pairs a, b), set
@@ -337,7 +350,7 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
     });
     if tangent.is_some() {
         // Pairs left by a call that did not finish (a panic unwinding through it) are dropped.
-        PAIRS.with_borrow_mut(TangentPairs::clear);
+        pairs.clear();
     }
     for g in 0..N_GAUSS {
         let s = &table.gauss[g];
@@ -483,7 +496,7 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
                 }
             }
         }
-        PAIRS.with_borrow_mut(|pairs| {
+        {
             // The tangent as Σ l rᵀ over 36-vectors (`v[3 a + c]`: slot a, component c).
             // Material parts: B_mᵀ C B_m + B_bᵀ D B_b, row i of B against row i of C B.
             for i in 0..3 {
@@ -530,10 +543,10 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
                     fill_slots(r, |a| an[a] * (-il * geo_coef));
                 });
             }
-        });
+        }
     }
     if let (Some((kmat, _)), Some(parts)) = (tangent, slot_parts) {
-        PAIRS.with_borrow_mut(|pairs| pairs.add_into(kmat));
+        pairs.add_into(kmat);
         for a in 0..N_SHAPE {
             for b in 0..N_SHAPE {
                 // skew(ũ)ᵀ = skew(-ũ).

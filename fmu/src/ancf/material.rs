@@ -290,6 +290,7 @@ impl NetPlate {
     }
 
     /// Tension-only thread law: (N/A11, dN/deps / A11, W/A11) at strain `e`.
+    #[inline(always)]
     fn thread(&self, e: f64) -> (f64, f64, f64) {
         let (c, d) = (self.compression_fraction, self.smoothing_strain);
         if e <= 0.0 {
@@ -319,6 +320,7 @@ impl NetPlate {
 
     /// [`NetPlate::thread`] without the energy: (N/A11, dN/deps / A11) at strain `e` (the
     /// compressive branch's `ln cosh` is left out of the Newton loop).
+    #[inline(always)]
     fn thread_force(&self, e: f64) -> (f64, f64) {
         let c = self.compression_fraction;
         if e <= 0.0 {
@@ -340,6 +342,7 @@ impl NetPlate {
     /// ramp (`x = e / delta`),
     /// `-2 c^2 t (1 - t^2) / n_b` on the saturating compressive branch (`t = tanh(c e / n_b)`,
     /// `n_b = N_b / A11`), zero where the law is linear.
+    #[inline(always)]
     fn thread_curvature(&self, e: f64) -> f64 {
         let (c, d) = (self.compression_fraction, self.smoothing_strain);
         if e > 0.0 {
@@ -387,6 +390,7 @@ impl PlateMaterial for NetPlate {
     fn areal_density(&self) -> f64 {
         self.rho_a
     }
+    #[inline(always)]
     fn membrane(&self, eps: &[f64; 3]) -> ([f64; 3], Voigt3) {
         let (n1, k1) = self.thread_force(eps[0]);
         let (n2, k2) = self.thread_force(eps[1]);
@@ -400,6 +404,7 @@ impl PlateMaterial for NetPlate {
             ],
         )
     }
+    #[inline(always)]
     fn bending(&self, kappa: &[f64; 3]) -> ([f64; 3], Voigt3) {
         let d66 = self.twist_fraction * self.d11;
         (
@@ -416,6 +421,7 @@ impl PlateMaterial for NetPlate {
         0.5 * self.d11 * (kappa[0] * kappa[0] + kappa[1] * kappa[1])
             + 0.5 * self.twist_fraction * self.d11 * kappa[2] * kappa[2]
     }
+    #[inline(always)]
     fn membrane_tangent_rate(&self, eps: &[f64; 3], eps_dot: &[f64; 3]) -> Voigt3 {
         // Each thread direction is its own law N_i(eps_i): D is diagonal.
         let mut d = [[0.0; 3]; 3];

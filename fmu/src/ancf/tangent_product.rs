@@ -65,6 +65,7 @@ impl TangentPairs {
 
     /// A new pair, both vectors to be written in full by `fill(l, r)` (they hold the values
     /// of an earlier use). Panics past `9 x PAIRS_PER_GAUSS_POINT` pairs.
+    #[inline(always)]
     pub fn push(&mut self, fill: impl FnOnce(&mut [f64], &mut [f64])) {
         assert!(self.len < MAX_PAIRS, "more than {MAX_PAIRS} tangent pairs");
         let at = self.len * N_DOF..(self.len + 1) * N_DOF;
@@ -73,6 +74,7 @@ impl TangentPairs {
     }
 
     /// Adds `(P + Pᵀ)/2` with `P = Σ_k l_k r_kᵀ` into `k_mat` (row-major) and forgets the pairs.
+    #[inline(always)]
     pub fn add_into(&mut self, k_mat: &mut ElementMatrix) {
         if self.len == 0 {
             return;

@@ -43,10 +43,12 @@ use std::sync::Arc;
 use nalgebra::{Matrix3, SMatrix, Vector3};
 
 use crate::ancf::element::{
-    element_force, strain_energy, BendingTangent, ElementMatrix, ElementVector, TangentRequest,
+    element_force, strain_energy, with_tangent_pairs, BendingTangent, ElementMatrix, ElementVector,
+    TangentRequest,
 };
 use crate::ancf::material::{NetPlate, PlateMaterial};
 use crate::ancf::mesh::{Mesh, MeshElement, PocketGeometry};
+use crate::ancf::tangent_product::TangentPairs;
 use crate::capture::params::{ParamError, PlantParams, TargetShape};
 use crate::capture::sequence::Phase;
 use crate::capture::state_bytes::{StateReader, StateWriter};
@@ -59,7 +61,7 @@ use attachment::{Attachment, SlotKind, SlotRole};
 use body::{skew, BodyState, MassProperties};
 use helpers::Helpers;
 use linear_solver::{pattern_key, unkey, Assembly, Factorised, SymbolicCache};
-use net_contact::{ContactModel, ContactSummary};
+use net_contact::{apply_contact, ContactModel, ContactSummary};
 use root_face::RootFace;
 
 /// Why the plant refused or stopped.
@@ -1263,7 +1265,7 @@ impl Plant {
 
     /// Residual of the coupled step at unknowns `u` and, if asked, the matrix triplets.
     ///
-    /// `memory`: the step's contact approach speeds (see [`ContactModel::apply`]), filled in
+    /// `memory`: the step's contact approach speeds (see [`apply_contact`]), filled in
     /// for points met for the first time in this step.
     fn evaluate(
         &self,
@@ -1348,7 +1350,8 @@ impl Plant {
         let mut target_torque_body = Vector3::zeros();
         let mut contact_v0 = vec![0.0; s0.contact_v0.len()];
         let mut contact_pairs: Vec<(Vector3<f64>, Vector3<f64>)> = Vec::new();
-        let f_contact = self.contact.apply(
+        let f_contact = apply_contact(
+            &self.contact,
             &self.mesh,
             &xt,
             &vt,
@@ -1815,19 +1818,26 @@ impl SlotMass {
 
     /// `M v` per DOF.
     fn times(&self, v: &[f64]) -> Vec<f64> {
-        let mut out = vec![0.0; v.len()];
-        for (s, row) in self.start.windows(2).enumerate() {
-            let mut acc = [0.0; 3];
-            for k in row[0]..row[1] {
-                let (g, m) = (self.columns[k] as usize, self.values[k]);
-                for c in 0..3 {
-                    acc[c] += m * v[g + c];
-                }
-            }
-            out[3 * s..3 * s + 3].copy_from_slice(&acc);
-        }
-        out
+        slot_mass_times(self, v)
     }
+}
+
+/// [`SlotMass::times`], compiled also for AVX2 with FMA and chosen at run time (as
+/// [`element_run`]; the same bits either way).
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+fn slot_mass_times(mass: &SlotMass, v: &[f64]) -> Vec<f64> {
+    let mut out = vec![0.0; v.len()];
+    for (s, row) in mass.start.windows(2).enumerate() {
+        let mut acc = [0.0; 3];
+        for k in row[0]..row[1] {
+            let (g, m) = (mass.columns[k] as usize, mass.values[k]);
+            for c in 0..3 {
+                acc[c] += m * v[g + c];
+            }
+        }
+        out[3 * s..3 * s + 3].copy_from_slice(&acc);
+    }
+    out
 }
 
 /// Largest absolute entry; infinite if any entry is not finite (f64::max would drop a NaN).
@@ -1944,56 +1954,73 @@ impl NetElements {
         maps: Option<&[SlotMap]>,
         values: &mut Vec<f64>,
     ) -> ElementPart {
-        let (h, rho) = (self.h, self.rho);
-        let mut part = ElementPart {
-            impulse: vec![0.0; xt.len()],
-            scale: 0.0,
-        };
-        let mut k: Box<ElementMatrix> = Box::new([[0.0; 36]; 36]);
-        for el in els {
-            let me = &self.mesh.elements[el];
-            let table = &self.mesh.tables[me.table];
-            let e = self.mesh.element_coords(xt, el);
-            let ed = self.mesh.element_coords(vt, el);
-            let mut f: ElementVector = [0.0; 36];
-            if maps.is_some() {
-                *k = [[0.0; 36]; 36];
-            }
-            element_force(
-                table,
-                &self.mesh.element_references[el],
-                &self.material,
-                &e,
-                Some(&ed),
-                self.beta,
-                &mut f,
-                maps.is_some().then_some((&mut *k, self.req)),
-                NEWTON_BENDING_TANGENT,
-            );
-            if let Some(maps) = maps {
-                let block = |a: usize, b: usize| {
-                    let mab = rho * table.unit_mass[a][b];
-                    let mut blk = Matrix3::zeros();
-                    for i in 0..3 {
-                        for j in 0..3 {
-                            blk[(i, j)] = h * k[3 * a + i][3 * b + j];
-                        }
-                        blk[(i, i)] += mab;
+        with_tangent_pairs(|pairs| element_run(self, els, xt, vt, maps, values, pairs))
+    }
+}
+
+/// [`NetElements::run`], compiled also for AVX2 with FMA and chosen at run time (the
+/// `multiversion` crate): the same operations in the same order (Rust never fuses a multiply and
+/// an add on its own), so both builds give the same bits.
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+fn element_run(
+    net: &NetElements,
+    els: std::ops::Range<usize>,
+    xt: &[f64],
+    vt: &[f64],
+    maps: Option<&[SlotMap]>,
+    values: &mut Vec<f64>,
+    pairs: &mut TangentPairs,
+) -> ElementPart {
+    let (h, rho) = (net.h, net.rho);
+    let mut part = ElementPart {
+        impulse: vec![0.0; xt.len()],
+        scale: 0.0,
+    };
+    let mut k: Box<ElementMatrix> = Box::new([[0.0; 36]; 36]);
+    for el in els {
+        let me = &net.mesh.elements[el];
+        let table = &net.mesh.tables[me.table];
+        let e = net.mesh.element_coords(xt, el);
+        let ed = net.mesh.element_coords(vt, el);
+        let mut f: ElementVector = [0.0; 36];
+        if maps.is_some() {
+            *k = [[0.0; 36]; 36];
+        }
+        element_force(
+            table,
+            &net.mesh.element_references[el],
+            &net.material,
+            &e,
+            Some(&ed),
+            net.beta,
+            &mut f,
+            maps.is_some().then_some((&mut *k, net.req)),
+            NEWTON_BENDING_TANGENT,
+            pairs,
+        );
+        if let Some(maps) = maps {
+            let block = |a: usize, b: usize| {
+                let mab = rho * table.unit_mass[a][b];
+                let mut blk = Matrix3::zeros();
+                for i in 0..3 {
+                    for j in 0..3 {
+                        blk[(i, j)] = h * k[3 * a + i][3 * b + j];
                     }
-                    blk
-                };
-                element_entries(maps, me, block, |_, _, v| values.push(v));
-            }
-            for a in 0..12 {
-                let g = 9 * me.nodes[a / 3] + 3 * (a % 3);
-                for c in 0..3 {
-                    part.impulse[g + c] += h * f[3 * a + c];
-                    part.scale = part.scale.max(h * f[3 * a + c].abs());
+                    blk[(i, i)] += mab;
                 }
+                blk
+            };
+            element_entries(maps, me, block, |_, _, v| values.push(v));
+        }
+        for a in 0..12 {
+            let g = 9 * me.nodes[a / 3] + 3 * (a % 3);
+            for c in 0..3 {
+                part.impulse[g + c] += h * f[3 * a + c];
+                part.scale = part.scale.max(h * f[3 * a + c].abs());
             }
         }
-        part
     }
+    part
 }
 
 /// The entries `(row, col, value)` of `Σ_ab G_aᵀ B_ab G_b` over the 12 x 12 slot pairs of element

@@ -159,176 +159,179 @@ impl ContactModel {
             Ok(())
         }
     }
+}
 
-    /// Adds the contact forces at the θ-point: `add_net(dof, F)` for the net's generalised force
-    /// (per slot DOF index), the target's force (N, inertial) and torque (N m, body) into
-    /// `target_force`/`target_torque`, the summary, the (point, force-on-net) pairs, and, with
-    /// `jac`, the matrix of the residual rows (`-h Sᵀ F` for the net, `+h F` and
-    /// `h [rho]x Rᵀ F` for the target).
-    ///
-    /// `memory`: the step's approach speeds (m/s, 0 = none yet), seeded with the committed ones;
-    /// a point found inside for the first time gets its current approach speed (floored at the
-    /// law's minimum) written there and keeps it for the rest of the step. `memory_out`: the
-    /// speeds of the points in contact at this evaluation (0 elsewhere), the end state's memory.
-    /// Returns the largest force magnitude met (N), for the Newton scale.
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn apply(
-        &self,
-        mesh: &Mesh,
-        x: &[f64],
-        v: &[f64],
-        target: &BodyState,
-        memory: &mut [f64],
-        memory_out: &mut [f64],
-        h: f64,
-        theta: f64,
-        itg: usize,
-        mut jac: Option<(&[SlotMap], &mut Triplets)>,
-        add_net: &mut dyn FnMut(usize, Vector3<f64>),
-        target_force: &mut Vector3<f64>,
-        target_torque: &mut Vector3<f64>,
-        summary: &mut ContactSummary,
-        pairs: &mut Vec<(Vector3<f64>, Vector3<f64>)>,
-    ) -> f64 {
-        let mut largest: f64 = 0.0;
-        for m in memory_out.iter_mut() {
-            *m = 0.0;
-        }
-        let node = |k: usize| {
-            let g = 9 * k;
-            [
-                Vector3::new(x[g], x[g + 1], x[g + 2]),
-                Vector3::new(x[g + 3], x[g + 4], x[g + 5]),
-                Vector3::new(x[g + 6], x[g + 7], x[g + 8]),
-            ]
-        };
-        // Broad phase: a conservative sphere about each element (centre of its nodes; radius the
-        // farthest node plus the slope terms' reach, generous against the corner overshoot of
-        // the shape functions), against the target's bounding sphere.
-        let reach = self.shape.bounding_radius();
-        let near: Vec<usize> = (0..mesh.elements.len())
-            .filter(|&el| {
-                let e = &mesh.elements[el];
-                let t = &mesh.tables[e.table];
-                let nodes = e.nodes.map(node);
-                let c = (nodes[0][0] + nodes[1][0] + nodes[2][0] + nodes[3][0]) / 4.0;
-                let mut r: f64 = 0.0;
-                for n in &nodes {
-                    r = r.max(
-                        (n[0] - c).norm() * 1.25 + 0.5 * (t.a * n[1].norm() + t.b * n[2].norm()),
-                    );
-                }
-                (c - target.r).norm() <= reach + r
-            })
-            .collect();
-        let rot = target.q.to_rotation_matrix().into_inner();
-        let id3 = |col: usize| {
-            let mut g = SMatrix::<f64, 3, 6>::zeros();
-            g.fixed_view_mut::<3, 3>(0, 0)
-                .copy_from(&Matrix3::identity());
-            SlotMap { col, free: true, g }
-        };
-        let (tmap_v, tmap_w) = (id3(itg), id3(itg + 3));
-        for &el in &near {
-            let me = &mesh.elements[el];
-            for (ip, s) in self.samples[me.table].iter().enumerate() {
-                let mut p = Vector3::zeros();
-                for a in 0..12 {
-                    let g = 9 * me.nodes[a / 3] + 3 * (a % 3);
-                    p += s[a] * Vector3::new(x[g], x[g + 1], x[g + 2]);
-                }
-                let rho = p - target.r;
-                let rho_b = rot.transpose() * rho;
-                // Most samples of the near elements are outside: skip them before the probe's
-                // normal and its gradient (for the sphere exactly the samples the probe would
-                // report clear, for the other shapes those beyond the bounding sphere).
-                if self.shape.certainly_outside(&rho_b, reach) {
+/// Adds the contact forces at the θ-point: `add_net(dof, F)` for the net's generalised force
+/// (per slot DOF index), the target's force (N, inertial) and torque (N m, body) into
+/// `target_force`/`target_torque`, the summary, the (point, force-on-net) pairs, and, with
+/// `jac`, the matrix of the residual rows (`-h Sᵀ F` for the net, `+h F` and
+/// `h [rho]x Rᵀ F` for the target).
+///
+/// `memory`: the step's approach speeds (m/s, 0 = none yet), seeded with the committed ones;
+/// a point found inside for the first time gets its current approach speed (floored at the
+/// law's minimum) written there and keeps it for the rest of the step. `memory_out`: the
+/// speeds of the points in contact at this evaluation (0 elsewhere), the end state's memory.
+/// Returns the largest force magnitude met (N), for the Newton scale.
+#[allow(clippy::too_many_arguments)]
+///
+/// Compiled also for AVX2 with FMA and chosen at run time (the `multiversion` crate; the same
+/// operations in the same order, so the same bits).
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+pub(super) fn apply_contact(
+    model: &ContactModel,
+    mesh: &Mesh,
+    x: &[f64],
+    v: &[f64],
+    target: &BodyState,
+    memory: &mut [f64],
+    memory_out: &mut [f64],
+    h: f64,
+    theta: f64,
+    itg: usize,
+    mut jac: Option<(&[SlotMap], &mut Triplets)>,
+    add_net: &mut dyn FnMut(usize, Vector3<f64>),
+    target_force: &mut Vector3<f64>,
+    target_torque: &mut Vector3<f64>,
+    summary: &mut ContactSummary,
+    pairs: &mut Vec<(Vector3<f64>, Vector3<f64>)>,
+) -> f64 {
+    let mut largest: f64 = 0.0;
+    for m in memory_out.iter_mut() {
+        *m = 0.0;
+    }
+    let node = |k: usize| {
+        let g = 9 * k;
+        [
+            Vector3::new(x[g], x[g + 1], x[g + 2]),
+            Vector3::new(x[g + 3], x[g + 4], x[g + 5]),
+            Vector3::new(x[g + 6], x[g + 7], x[g + 8]),
+        ]
+    };
+    // Broad phase: a conservative sphere about each element (centre of its nodes; radius the
+    // farthest node plus the slope terms' reach, generous against the corner overshoot of
+    // the shape functions), against the target's bounding sphere.
+    let reach = model.shape.bounding_radius();
+    let near: Vec<usize> = (0..mesh.elements.len())
+        .filter(|&el| {
+            let e = &mesh.elements[el];
+            let t = &mesh.tables[e.table];
+            let nodes = e.nodes.map(node);
+            let c = (nodes[0][0] + nodes[1][0] + nodes[2][0] + nodes[3][0]) / 4.0;
+            let mut r: f64 = 0.0;
+            for n in &nodes {
+                r = r.max((n[0] - c).norm() * 1.25 + 0.5 * (t.a * n[1].norm() + t.b * n[2].norm()));
+            }
+            (c - target.r).norm() <= reach + r
+        })
+        .collect();
+    let rot = target.q.to_rotation_matrix().into_inner();
+    let id3 = |col: usize| {
+        let mut g = SMatrix::<f64, 3, 6>::zeros();
+        g.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&Matrix3::identity());
+        SlotMap { col, free: true, g }
+    };
+    let (tmap_v, tmap_w) = (id3(itg), id3(itg + 3));
+    for &el in &near {
+        let me = &mesh.elements[el];
+        // The element's 12 slot vectors, gathered once for its samples.
+        let e = mesh.element_coords(x, el).map(Vector3::from);
+        let mut e_dot: Option<[Vector3<f64>; 12]> = None;
+        for (ip, s) in model.samples[me.table].iter().enumerate() {
+            let mut p = Vector3::zeros();
+            for a in 0..12 {
+                p += s[a] * e[a];
+            }
+            let rho = p - target.r;
+            let rho_b = rot.transpose() * rho;
+            // Most samples of the near elements are outside: skip them before the probe's
+            // normal and its gradient (for the sphere exactly the samples the probe would
+            // report clear, for the other shapes those beyond the bounding sphere).
+            if model.shape.certainly_outside(&rho_b, reach) {
+                continue;
+            }
+            let probe = model.shape.probe(&rho_b);
+            if probe.penetration <= 0.0 {
+                continue;
+            }
+            let ed = e_dot.get_or_insert_with(|| mesh.element_coords(v, el).map(Vector3::from));
+            let mut pv = Vector3::zeros();
+            for a in 0..12 {
+                pv += s[a] * ed[a];
+            }
+            let n = rot * probe.normal;
+            let surf_v = target.v + rot * target.w.cross(&rho_b);
+            let v_rel = pv - surf_v;
+            let rate = -n.dot(&v_rel);
+            let id = el * model.per_element + ip;
+            let v0 = if memory[id] > 0.0 {
+                memory[id]
+            } else {
+                let v0 = rate.max(model.law.min_approach_speed);
+                memory[id] = v0;
+                v0
+            };
+            memory_out[id] = v0;
+            let nf = model.law.force(probe.penetration, rate, v0);
+            let proj = Matrix3::identity() - n * n.transpose();
+            let slip = proj * v_rel;
+            let fr = model.friction.force(nf.force, &slip);
+            let f = nf.force * n + fr.force;
+            largest = largest.max(f.norm());
+            summary.points += 1;
+            summary.max_penetration = summary.max_penetration.max(probe.penetration);
+            summary.normal_sum += nf.force;
+            summary.force -= f;
+            *target_force -= f;
+            *target_torque -= rho_b.cross(&(rot.transpose() * f));
+            pairs.push((p, f));
+            for a in 0..12 {
+                add_net(9 * me.nodes[a / 3] + 3 * (a % 3), s[a] * f);
+            }
+            let Some((maps, trip)) = jac.as_mut() else {
+                continue;
+            };
+            // dF/dv: the relative velocity enters the rate `-n·v_rel` and the slip
+            // `(I - n nᵀ) v_rel`.
+            let dn = rot * probe.normal_gradient * rot.transpose();
+            let fn_dir = n + fr.d_normal_force;
+            let cv = fn_dir * (-nf.d_penetration_rate * n.transpose()) + fr.d_slip_velocity * proj;
+            // dF/dp: the penetration, the turning normal (the force's direction, the rate
+            // `-n·v_rel` and the slip's projection all turn with it), and the surface
+            // velocity `v_t + ω × ρ` under the point (`d v_rel/dp = -[ω]x`).
+            let rate_dn = dn.transpose() * v_rel;
+            let kp = fn_dir * (-nf.d_penetration * n.transpose())
+                + nf.force * dn
+                + fn_dir * (-nf.d_penetration_rate * rate_dn.transpose())
+                - fr.d_slip_velocity * (n.dot(&v_rel) * dn + n * rate_dn.transpose())
+                - cv * skew(&(rot * target.w));
+            let d = h * theta * theta * kp + theta * cv;
+            let dw = theta * cv * rot * skew(&rho_b);
+            let trq = skew(&rho_b) * rot.transpose();
+            // The lever arm turns with the point: d(ρ_b x Rᵀ F)/dp gains -[Rᵀ F]x Rᵀ.
+            let lever = skew(&(rot.transpose() * f)) * rot.transpose() * (h * theta * theta);
+            for a in 0..12 {
+                if s[a] == 0.0 {
                     continue;
                 }
-                let probe = self.shape.probe(&rho_b);
-                if probe.penetration <= 0.0 {
-                    continue;
-                }
-                let mut pv = Vector3::zeros();
-                for a in 0..12 {
-                    let g = 9 * me.nodes[a / 3] + 3 * (a % 3);
-                    pv += s[a] * Vector3::new(v[g], v[g + 1], v[g + 2]);
-                }
-                let n = rot * probe.normal;
-                let surf_v = target.v + rot * target.w.cross(&rho_b);
-                let v_rel = pv - surf_v;
-                let rate = -n.dot(&v_rel);
-                let id = el * self.per_element + ip;
-                let v0 = if memory[id] > 0.0 {
-                    memory[id]
-                } else {
-                    let v0 = rate.max(self.law.min_approach_speed);
-                    memory[id] = v0;
-                    v0
-                };
-                memory_out[id] = v0;
-                let nf = self.law.force(probe.penetration, rate, v0);
-                let proj = Matrix3::identity() - n * n.transpose();
-                let slip = proj * v_rel;
-                let fr = self.friction.force(nf.force, &slip);
-                let f = nf.force * n + fr.force;
-                largest = largest.max(f.norm());
-                summary.points += 1;
-                summary.max_penetration = summary.max_penetration.max(probe.penetration);
-                summary.normal_sum += nf.force;
-                summary.force -= f;
-                *target_force -= f;
-                *target_torque -= rho_b.cross(&(rot.transpose() * f));
-                pairs.push((p, f));
-                for a in 0..12 {
-                    add_net(9 * me.nodes[a / 3] + 3 * (a % 3), s[a] * f);
-                }
-                let Some((maps, trip)) = jac.as_mut() else {
-                    continue;
-                };
-                // dF/dv: the relative velocity enters the rate `-n·v_rel` and the slip
-                // `(I - n nᵀ) v_rel`.
-                let dn = rot * probe.normal_gradient * rot.transpose();
-                let fn_dir = n + fr.d_normal_force;
-                let cv =
-                    fn_dir * (-nf.d_penetration_rate * n.transpose()) + fr.d_slip_velocity * proj;
-                // dF/dp: the penetration, the turning normal (the force's direction, the rate
-                // `-n·v_rel` and the slip's projection all turn with it), and the surface
-                // velocity `v_t + ω × ρ` under the point (`d v_rel/dp = -[ω]x`).
-                let rate_dn = dn.transpose() * v_rel;
-                let kp = fn_dir * (-nf.d_penetration * n.transpose())
-                    + nf.force * dn
-                    + fn_dir * (-nf.d_penetration_rate * rate_dn.transpose())
-                    - fr.d_slip_velocity * (n.dot(&v_rel) * dn + n * rate_dn.transpose())
-                    - cv * skew(&(rot * target.w));
-                let d = h * theta * theta * kp + theta * cv;
-                let dw = theta * cv * rot * skew(&rho_b);
-                let trq = skew(&rho_b) * rot.transpose();
-                // The lever arm turns with the point: d(ρ_b x Rᵀ F)/dp gains -[Rᵀ F]x Rᵀ.
-                let lever = skew(&(rot.transpose() * f)) * rot.transpose() * (h * theta * theta);
-                for a in 0..12 {
-                    if s[a] == 0.0 {
+                let ma = maps[3 * me.nodes[a / 3] + a % 3];
+                for b in 0..12 {
+                    if s[b] == 0.0 {
                         continue;
                     }
-                    let ma = maps[3 * me.nodes[a / 3] + a % 3];
-                    for b in 0..12 {
-                        if s[b] == 0.0 {
-                            continue;
-                        }
-                        let mb = maps[3 * me.nodes[b / 3] + b % 3];
-                        push_block(trip, &ma, &mb, &(-h * s[a] * s[b] * d));
-                    }
-                    push_block(trip, &ma, &tmap_v, &(h * s[a] * d));
-                    push_block(trip, &ma, &tmap_w, &(-h * s[a] * dw));
-                    push_block(trip, &tmap_v, &ma, &(h * s[a] * d));
-                    push_block(trip, &tmap_w, &ma, &(h * s[a] * (trq * d - lever)));
+                    let mb = maps[3 * me.nodes[b / 3] + b % 3];
+                    push_block(trip, &ma, &mb, &(-h * s[a] * s[b] * d));
                 }
-                push_block(trip, &tmap_v, &tmap_v, &(-h * d));
-                push_block(trip, &tmap_v, &tmap_w, &(h * dw));
-                push_block(trip, &tmap_w, &tmap_v, &(-h * (trq * d - lever)));
-                push_block(trip, &tmap_w, &tmap_w, &(h * trq * dw));
+                push_block(trip, &ma, &tmap_v, &(h * s[a] * d));
+                push_block(trip, &ma, &tmap_w, &(-h * s[a] * dw));
+                push_block(trip, &tmap_v, &ma, &(h * s[a] * d));
+                push_block(trip, &tmap_w, &ma, &(h * s[a] * (trq * d - lever)));
             }
+            push_block(trip, &tmap_v, &tmap_v, &(-h * d));
+            push_block(trip, &tmap_v, &tmap_w, &(h * dw));
+            push_block(trip, &tmap_w, &tmap_v, &(-h * (trq * d - lever)));
+            push_block(trip, &tmap_w, &tmap_w, &(h * trq * dw));
         }
-        largest
     }
+    largest
 }
