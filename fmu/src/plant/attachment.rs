@@ -12,6 +12,8 @@
 //! velocities `v_sc + R (w x p_B + dp_B/dt)` and `R (w x p_B + dp_B/dt)` (w: body rates). The
 //! remaining slots are free unknowns.
 
+use std::sync::Arc;
+
 use nalgebra::Vector3;
 
 use crate::ancf::mesh::Mesh;
@@ -156,6 +158,47 @@ impl Attachment {
                 (m.slope, m.slope_rate)
             }
         }
+    }
+}
+
+/// The slaves' body-frame values and rates ([`Attachment::body_motion`]) at the last time asked
+/// for: every Newton iterate of a step needs them at the step's end, where the rods' closing
+/// profile (trigonometry per rod point) is the same for all of them. Interior mutability, as
+/// the step is `&self`; cloning gives an empty memo.
+#[derive(Default)]
+pub struct SlaveMotions(std::sync::Mutex<Option<(u64, Arc<Motions>)>>);
+
+/// Per slave: body-frame value and rate (m and m/s for positions, - and 1/s for slopes).
+pub type Motions = Vec<(Vector3<f64>, Vector3<f64>)>;
+
+impl SlaveMotions {
+    /// `body_motion(k, rods, t)` for every slave `k` of `attach`, computed once per `t` (s).
+    pub fn at(&self, attach: &Attachment, rods: &RodGeometry, t: f64) -> Arc<Motions> {
+        let mut memo = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((bits, motions)) = memo.as_ref() {
+            if *bits == t.to_bits() {
+                return motions.clone();
+            }
+        }
+        let motions = Arc::new(
+            (0..attach.slaves.len())
+                .map(|k| attach.body_motion(k, rods, t))
+                .collect::<Vec<_>>(),
+        );
+        *memo = Some((t.to_bits(), motions.clone()));
+        motions
+    }
+}
+
+impl Clone for SlaveMotions {
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+impl std::fmt::Debug for SlaveMotions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "SlaveMotions")
     }
 }
 

@@ -38,6 +38,7 @@ pub mod net_contact;
 pub mod root_face;
 pub mod symmetric_lu;
 
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use nalgebra::{Matrix3, SMatrix, Vector3};
@@ -57,7 +58,7 @@ use crate::capture::vtk::{BodyFrame, NetFrame, VtkWriter};
 use crate::capture::winch::ClosingLine;
 
 use anderson::Anderson;
-use attachment::{Attachment, SlotKind, SlotRole};
+use attachment::{Attachment, SlaveMotions, SlotKind, SlotRole};
 use body::{skew, BodyState, MassProperties};
 use helpers::Helpers;
 use linear_solver::{pattern_key, unkey, Assembly, Factorised, SymbolicCache};
@@ -204,6 +205,8 @@ pub struct Plant {
     mass: SlotMass,
     /// The element loop's helper threads (`solver.threads - 1`, started on first use).
     helpers: Helpers,
+    /// The slaves' motions at the step's end, shared by the step's Newton iterates.
+    slave_motions: SlaveMotions,
 }
 
 /// One assembly of the Newton matrix: the net elements' values over the plant's fixed
@@ -495,6 +498,7 @@ impl Plant {
             increment_reach: Vec::new(),
             mass: SlotMass::default(),
             helpers: Helpers::default(),
+            slave_motions: SlaveMotions::default(),
         };
         plant.element_pattern = Arc::new(plant.element_keys());
         plant.increment_reach = increment_reach(&plant.mesh, &plant.attach, plant.unknowns());
@@ -766,7 +770,7 @@ impl Plant {
                 }
             }
             SlotRole::Slave(k) => {
-                let (p, _) = self.attach.body_motion(k, &self.params.rods, t1);
+                let (p, _) = self.slave_motions.at(&self.attach, &self.params.rods, t1)[k];
                 let mut g = SMatrix::<f64, 3, 6>::zeros();
                 if self.attach.slaves[k].kind == SlotKind::Position {
                     g.fixed_view_mut::<3, 3>(0, 0)
@@ -1200,6 +1204,7 @@ impl Plant {
         let n_dof = s0.x.len();
         let mut x1 = vec![0.0; n_dof];
         let mut v1 = vec![0.0; n_dof];
+        let motions = self.slave_motions.at(&self.attach, &self.params.rods, t1);
         for (slot, role) in self.attach.roles.iter().enumerate() {
             let i = 3 * slot;
             match *role {
@@ -1211,7 +1216,7 @@ impl Plant {
                     }
                 }
                 SlotRole::Slave(k) => {
-                    let (p, pd) = self.attach.body_motion(k, &self.params.rods, t1);
+                    let (p, pd) = motions[k];
                     let (mut x, mut v) = (rot1 * p, rot1 * (sc1.w.cross(&p) + pd));
                     if self.attach.slaves[k].kind == SlotKind::Position {
                         x += sc1.r;
@@ -1297,10 +1302,10 @@ impl Plant {
         let vt = theta_point(th, &s0.v, &v1);
         let dv: Vec<f64> = v1.iter().zip(&s0.v).map(|(a, b)| a - b).collect();
 
-        // Net rows over every slot: M dv + h Q(x_θ, v_θ) - h F.
-        let mut r_net = self.mass_times(&dv);
-        // Impulse scale (N s): the largest term entering any row.
-        let mut scale = inf_norm(&r_net);
+        // Net rows over every slot: M dv + h Q(x_θ, v_θ) - h F, summed in that order. The mass
+        // product and the contact at the θ-point run on this thread while the element loop
+        // starts on the helpers ([`NetElements::forces`]); the contact's forces on the net are
+        // kept and subtracted after the element forces, as when everything ran in turn.
         let rho = self.material.areal_density();
         let beta = self.params.net.rayleigh_beta;
         let maps: Option<Arc<Vec<SlotMap>>> = jac.as_ref().map(|_| {
@@ -1323,22 +1328,6 @@ impl Plant {
             req,
         };
         let (xt, vt) = (Arc::new(xt), Arc::new(vt));
-        let parts = net.forces(
-            &self.helpers,
-            self.params.solver.threads,
-            &xt,
-            &vt,
-            maps.as_ref(),
-            element_values,
-        );
-        for part in parts {
-            for (r, p) in r_net.iter_mut().zip(&part.impulse) {
-                *r += p;
-            }
-            scale = scale.max(part.scale);
-        }
-
-        // Contact between the net and the target at the θ-point.
         let tgt = s0.target.advanced(
             h * th,
             1.0,
@@ -1350,31 +1339,54 @@ impl Plant {
         let mut target_torque_body = Vector3::zeros();
         let mut contact_v0 = vec![0.0; s0.contact_v0.len()];
         let mut contact_pairs: Vec<(Vector3<f64>, Vector3<f64>)> = Vec::new();
-        let f_contact = apply_contact(
-            &self.contact,
-            &self.mesh,
+        let mut contact_on_net: Vec<(usize, Vector3<f64>)> = Vec::new();
+        let meanwhile = || {
+            let r_mass = self.mass_times(&dv);
+            let f_contact = apply_contact(
+                &self.contact,
+                &self.mesh,
+                &xt,
+                &vt,
+                &tgt,
+                memory,
+                &mut contact_v0,
+                h,
+                th,
+                itg,
+                match (maps.as_deref().map(Vec::as_slice), jac.as_deref_mut()) {
+                    (Some(m), Some(t)) => Some((m, t)),
+                    _ => None,
+                },
+                &mut |g: usize, f: Vector3<f64>| contact_on_net.push((g, f)),
+                &mut target_force,
+                &mut target_torque_body,
+                &mut outputs.contact,
+                &mut contact_pairs,
+            );
+            (r_mass, f_contact)
+        };
+        let (parts, (mut r_net, f_contact)) = net.forces(
+            &self.helpers,
+            self.params.solver.threads,
             &xt,
             &vt,
-            &tgt,
-            memory,
-            &mut contact_v0,
-            h,
-            th,
-            itg,
-            match (maps.as_deref().map(Vec::as_slice), jac.as_deref_mut()) {
-                (Some(m), Some(t)) => Some((m, t)),
-                _ => None,
-            },
-            &mut |g: usize, f: Vector3<f64>| {
-                for c in 0..3 {
-                    r_net[g + c] -= h * f[c];
-                }
-            },
-            &mut target_force,
-            &mut target_torque_body,
-            &mut outputs.contact,
-            &mut contact_pairs,
+            maps.as_ref(),
+            element_values,
+            meanwhile,
         );
+        // Impulse scale (N s): the largest term entering any row.
+        let mut scale = inf_norm(&r_net);
+        for part in parts {
+            for (r, p) in r_net.iter_mut().zip(&part.impulse) {
+                *r += p;
+            }
+            scale = scale.max(part.scale);
+        }
+        for (g, f) in contact_on_net {
+            for c in 0..3 {
+                r_net[g + c] -= h * f[c];
+            }
+        }
         scale = scale.max(h * f_contact);
 
         // Contact of the target with the spacecraft's front face, at the θ-point. The approach
@@ -1454,12 +1466,13 @@ impl Plant {
         let mut res = vec![0.0; n];
         let mut sc_lin = Vector3::zeros();
         let mut sc_rot = Vector3::zeros();
+        let motions = self.slave_motions.at(&self.attach, &self.params.rods, t1);
         for (slot, role) in self.attach.roles.iter().enumerate() {
             let r = Vector3::new(r_net[3 * slot], r_net[3 * slot + 1], r_net[3 * slot + 2]);
             match *role {
                 SlotRole::Free(k) => res[3 * k..3 * k + 3].copy_from_slice(r.as_slice()),
                 SlotRole::Slave(k) => {
-                    let (p, _) = self.attach.body_motion(k, &self.params.rods, t1);
+                    let (p, _) = motions[k];
                     if self.attach.slaves[k].kind == SlotKind::Position {
                         sc_lin += r;
                     }
@@ -1858,8 +1871,13 @@ fn largest_magnitude(values: impl Iterator<Item = f64>) -> f64 {
 
 /// The element loop is cut into this many fixed runs of consecutive elements, evaluated on up
 /// to `solver.threads` threads and summed in run order: results do not depend on the thread
-/// count (a restored FMU state resumes bit-identically whatever it is).
+/// count (a restored FMU state resumes bit-identically whatever it is). In a residual-only
+/// evaluation the threads share the element forces chunk by chunk instead, and the forces are
+/// then summed by the same runs in the same order.
 pub const ELEMENT_RUNS: usize = 4;
+
+/// Elements a thread takes at a time in a residual-only evaluation ([`NetElements::forces`]).
+const FORCE_CHUNK: usize = 8;
 
 /// Matrix values of one element at most: 144 slot pairs of 3 x 3 when all its slots are free
 /// (fewer with slave slots, see [`element_entries`]; a capacity hint).
@@ -1890,11 +1908,17 @@ struct NetElements {
 }
 
 impl NetElements {
-    /// The [`ELEMENT_RUNS`] parts, in run order, on `threads` threads: the caller's and
-    /// `threads - 1` of `helpers`; thread `w` takes a contiguous share of the runs. The
-    /// caller's matrix values go straight into `values` (when given), the helpers' are appended
-    /// in order.
-    fn forces(
+    /// The [`ELEMENT_RUNS`] parts, in run order, on `threads` threads (the caller's and
+    /// `threads - 1` of `helpers`), and what `meanwhile` returns: the caller runs it once the
+    /// helpers have their work, then joins the element loop.
+    ///
+    /// - With `maps` (a Newton matrix is assembled), thread `w` takes a contiguous share of the
+    ///   runs. The caller's matrix values go straight into `values` (when given), the helpers'
+    ///   are appended in order.
+    /// - Without, the threads take [`FORCE_CHUNK`] elements at a time, whichever is free, so
+    ///   that the helpers carry more of the loop while the caller is busy with `meanwhile`; the
+    ///   element forces are then summed run by run in mesh order, as with the fixed shares.
+    fn forces<R>(
         &self,
         helpers: &Helpers,
         threads: usize,
@@ -1902,12 +1926,16 @@ impl NetElements {
         vt: &Arc<Vec<f64>>,
         maps: Option<&Arc<Vec<SlotMap>>>,
         values: Option<(&mut Vec<f64>, &mut Vec<Vec<f64>>)>,
-    ) -> Vec<ElementPart> {
+        meanwhile: impl FnOnce() -> R,
+    ) -> (Vec<ElementPart>, R) {
         let n = self.mesh.elements.len();
         let runs: Vec<std::ops::Range<usize>> = (0..ELEMENT_RUNS)
             .map(|k| k * n / ELEMENT_RUNS..(k + 1) * n / ELEMENT_RUNS)
             .collect();
         let workers = threads.clamp(1, ELEMENT_RUNS);
+        if maps.is_none() && workers > 1 {
+            return self.shared_forces(helpers, workers, xt, vt, &runs, meanwhile);
+        }
         let share = |w: usize| w * ELEMENT_RUNS / workers..(w + 1) * ELEMENT_RUNS / workers;
         let (mut own, mut own_spare) = (Vec::new(), Vec::new());
         let (first, spare) = values.unwrap_or((&mut own, &mut own_spare));
@@ -1931,6 +1959,7 @@ impl NetElements {
                 })
             })
             .collect();
+        let during = meanwhile();
         let mut parts: Vec<ElementPart> = runs[share(0)]
             .iter()
             .map(|r| self.run(r.clone(), xt, vt, slots, first))
@@ -1941,7 +1970,65 @@ impl NetElements {
             first.extend_from_slice(&vals);
             spare[w] = vals;
         }
-        parts
+        (parts, during)
+    }
+
+    /// [`NetElements::forces`] without a matrix on `workers` threads: the elements in chunks
+    /// of [`FORCE_CHUNK`] taken by whichever thread is free (the caller once `meanwhile` is
+    /// done), then the impulses of `runs` summed element by element in mesh order.
+    fn shared_forces<R>(
+        &self,
+        helpers: &Helpers,
+        workers: usize,
+        xt: &Arc<Vec<f64>>,
+        vt: &Arc<Vec<f64>>,
+        runs: &[std::ops::Range<usize>],
+        meanwhile: impl FnOnce() -> R,
+    ) -> (Vec<ElementPart>, R) {
+        let n = self.mesh.elements.len();
+        let next = Arc::new(AtomicUsize::new(0));
+        let claim = move |next: &AtomicUsize| {
+            let start = next.fetch_add(1, Ordering::Relaxed) * FORCE_CHUNK;
+            (start < n).then(|| start..(start + FORCE_CHUNK).min(n))
+        };
+        let pending: Vec<_> = (1..workers)
+            .map(|w| {
+                let (net, xt, vt, next) = (self.clone(), xt.clone(), vt.clone(), next.clone());
+                helpers.run(w - 1, move || {
+                    let mut done = Vec::new();
+                    while let Some(chunk) = claim(&next) {
+                        let mut f = vec![[0.0; 36]; chunk.len()];
+                        element_forces(&net, chunk.clone(), &xt, &vt, &mut f);
+                        done.push((chunk.start, f));
+                    }
+                    done
+                })
+            })
+            .collect();
+        let during = meanwhile();
+        let mut forces: Vec<ElementVector> = vec![[0.0; 36]; n];
+        while let Some(chunk) = claim(&next) {
+            element_forces(self, chunk.clone(), xt, vt, &mut forces[chunk]);
+        }
+        for job in pending {
+            for (start, f) in job.wait() {
+                forces[start..start + f.len()].copy_from_slice(&f);
+            }
+        }
+        let parts = runs
+            .iter()
+            .map(|r| {
+                let mut part = ElementPart {
+                    impulse: vec![0.0; xt.len()],
+                    scale: 0.0,
+                };
+                for el in r.clone() {
+                    add_impulse(&mut part, &self.mesh.elements[el], self.h, &forces[el]);
+                }
+                part
+            })
+            .collect();
+        (parts, during)
     }
 
     /// The elements `els`: internal force (elastic and Kelvin-Voigt) and, with `maps`, the
@@ -2012,15 +2099,51 @@ fn element_run(
             };
             element_entries(maps, me, block, |_, _, v| values.push(v));
         }
-        for a in 0..12 {
-            let g = 9 * me.nodes[a / 3] + 3 * (a % 3);
-            for c in 0..3 {
-                part.impulse[g + c] += h * f[3 * a + c];
-                part.scale = part.scale.max(h * f[3 * a + c].abs());
-            }
-        }
+        add_impulse(&mut part, me, h, &f);
     }
     part
+}
+
+/// The internal forces (elastic and Kelvin-Voigt, N) of the elements `els` into `out` (one
+/// per element, each overwritten): [`element_run`]'s forces without the matrix, compiled also
+/// for AVX2 with FMA.
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+fn element_forces(
+    net: &NetElements,
+    els: std::ops::Range<usize>,
+    xt: &[f64],
+    vt: &[f64],
+    out: &mut [ElementVector],
+) {
+    with_tangent_pairs(|pairs| {
+        for (el, f) in els.zip(out.iter_mut()) {
+            *f = [0.0; 36];
+            element_force(
+                &net.mesh.tables[net.mesh.elements[el].table],
+                &net.mesh.element_references[el],
+                &net.material,
+                &net.mesh.element_coords(xt, el),
+                Some(&net.mesh.element_coords(vt, el)),
+                net.beta,
+                f,
+                None,
+                NEWTON_BENDING_TANGENT,
+                pairs,
+            );
+        }
+    })
+}
+
+/// Adds element `me`'s impulse `h f` (N s) into `part`, and its largest term into the scale.
+#[inline(always)]
+fn add_impulse(part: &mut ElementPart, me: &MeshElement, h: f64, f: &ElementVector) {
+    for a in 0..12 {
+        let g = 9 * me.nodes[a / 3] + 3 * (a % 3);
+        for c in 0..3 {
+            part.impulse[g + c] += h * f[3 * a + c];
+            part.scale = part.scale.max(h * f[3 * a + c].abs());
+        }
+    }
 }
 
 /// The entries `(row, col, value)` of `Σ_ab G_aᵀ B_ab G_b` over the 12 x 12 slot pairs of element
