@@ -1998,7 +1998,9 @@ impl NetElements {
                     let mut done = Vec::new();
                     while let Some(chunk) = claim(&next) {
                         let mut f = vec![[0.0; 36]; chunk.len()];
-                        element_forces(&net, chunk.clone(), &xt, &vt, &mut f);
+                        with_tangent_pairs(|pairs| {
+                            element_forces(&net, chunk.clone(), &xt, &vt, &mut f, pairs)
+                        });
                         done.push((chunk.start, f));
                     }
                     done
@@ -2008,7 +2010,9 @@ impl NetElements {
         let during = meanwhile();
         let mut forces: Vec<ElementVector> = vec![[0.0; 36]; n];
         while let Some(chunk) = claim(&next) {
-            element_forces(self, chunk.clone(), xt, vt, &mut forces[chunk]);
+            with_tangent_pairs(|pairs| {
+                element_forces(self, chunk.clone(), xt, vt, &mut forces[chunk], pairs)
+            });
         }
         for job in pending {
             for (start, f) in job.wait() {
@@ -2106,7 +2110,8 @@ fn element_run(
 
 /// The internal forces (elastic and Kelvin-Voigt, N) of the elements `els` into `out` (one
 /// per element, each overwritten): [`element_run`]'s forces without the matrix, compiled also
-/// for AVX2 with FMA.
+/// for AVX2 with FMA. `pairs` is the thread's tangent buffer, taken outside so that no closure
+/// of the thread-local's (compiled for the baseline) holds the loop.
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 fn element_forces(
     net: &NetElements,
@@ -2114,24 +2119,23 @@ fn element_forces(
     xt: &[f64],
     vt: &[f64],
     out: &mut [ElementVector],
+    pairs: &mut TangentPairs,
 ) {
-    with_tangent_pairs(|pairs| {
-        for (el, f) in els.zip(out.iter_mut()) {
-            *f = [0.0; 36];
-            element_force(
-                &net.mesh.tables[net.mesh.elements[el].table],
-                &net.mesh.element_references[el],
-                &net.material,
-                &net.mesh.element_coords(xt, el),
-                Some(&net.mesh.element_coords(vt, el)),
-                net.beta,
-                f,
-                None,
-                NEWTON_BENDING_TANGENT,
-                pairs,
-            );
-        }
-    })
+    for (el, f) in els.zip(out.iter_mut()) {
+        *f = [0.0; 36];
+        element_force(
+            &net.mesh.tables[net.mesh.elements[el].table],
+            &net.mesh.element_references[el],
+            &net.material,
+            &net.mesh.element_coords(xt, el),
+            Some(&net.mesh.element_coords(vt, el)),
+            net.beta,
+            f,
+            None,
+            NEWTON_BENDING_TANGENT,
+            pairs,
+        );
+    }
 }
 
 /// Adds element `me`'s impulse `h f` (N s) into `part`, and its largest term into the scale.
