@@ -81,7 +81,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, Mat, MatMut, Par, Side};
 
 use super::symmetric_lu::NumericSymmetricLu;
-use super::symmetric_lu::SymbolicSymmetricLu;
+use super::symmetric_lu::{largest_abs, SymbolicSymmetricLu};
 
 // Sequential throughout (faer is built without rayon, see the workspace Cargo.toml): on these
 // matrices threads cost more than they bring, and the FMU must not start a pool in its host.
@@ -170,7 +170,7 @@ impl Assembly<'_> {
 
 /// Whether every entry of `v` is finite: `x * 0` is NaN exactly for a non-finite `x`, and a
 /// NaN stays in its lane's sum (eight independent lanes, so the loop vectorises).
-fn all_finite(v: &[f64]) -> bool {
+pub(super) fn all_finite(v: &[f64]) -> bool {
     let mut lanes = [0.0f64; 8];
     let chunks = v.chunks_exact(8);
     let rest = chunks.remainder();
@@ -459,7 +459,7 @@ impl SymbolicEntry {
         let Some(tr) = &self.transpose else {
             return Ok(None);
         };
-        let scale = a11.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let scale = largest_abs(a11);
         // Stops at the first asymmetric pair (friction's, in contact).
         let tol = SYMMETRY_TOL * scale;
         if a11.iter().zip(tr).any(|(v, &q)| (v - a11[q]).abs() > tol) {
