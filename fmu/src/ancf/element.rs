@@ -297,14 +297,16 @@ pub fn internal_force_with(
 ) -> f64 {
     with_tangent_pairs(|pairs| {
         forces_and_energy(
-            table, reference, material, e, e_dot, beta, force, tangent, bending, true, pairs,
+            table, reference, material, e, e_dot, beta, force, tangent, bending, true, false, pairs,
         )
     })
 }
 
 /// As [`internal_force_with`] without the strain energy, for one concrete material (no dynamic
 /// dispatch, and the energy's transcendental functions are not evaluated): the Newton loop's
-/// element kernel.
+/// element kernel. The force is added into `force`; the tangent is written into `tangent`
+/// (its old contents are not read, so it need not be zeroed: the same bits as adding into a
+/// zeroed matrix). `pairs` is the thread's tangent buffer ([`with_tangent_pairs`]).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn element_force<M: PlateMaterial>(
@@ -320,12 +322,13 @@ pub fn element_force<M: PlateMaterial>(
     pairs: &mut TangentPairs,
 ) {
     forces_and_energy(
-        table, reference, material, e, e_dot, beta, force, tangent, bending, false, pairs,
+        table, reference, material, e, e_dot, beta, force, tangent, bending, false, true, pairs,
     );
 }
 
 /// The element kernel behind [`internal_force_with`] and [`element_force`]; the strain energy
-/// (J) is summed only `with_energy` (else 0 is returned).
+/// (J) is summed only `with_energy` (else 0 is returned); the tangent is written over
+/// `tangent`'s contents with `overwrite_tangent`, else added into them.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn forces_and_energy<M: PlateMaterial + ?Sized>(
@@ -339,6 +342,7 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
     tangent: Option<(&mut ElementMatrix, TangentRequest)>,
     bending: BendingTangent,
     with_energy: bool,
+    overwrite_tangent: bool,
     pairs: &mut TangentPairs,
 ) -> f64 {
     let mut energy = 0.0;
@@ -546,7 +550,11 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
         }
     }
     if let (Some((kmat, _)), Some(parts)) = (tangent, slot_parts) {
-        pairs.add_into(kmat);
+        if overwrite_tangent {
+            pairs.write_into(kmat);
+        } else {
+            pairs.add_into(kmat);
+        }
         for a in 0..N_SHAPE {
             for b in 0..N_SHAPE {
                 // skew(ũ)ᵀ = skew(-ũ).

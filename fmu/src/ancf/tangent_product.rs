@@ -35,6 +35,8 @@ pub struct TangentPairs {
     l: Box<[f64]>,
     r: Box<[f64]>,
     len: usize,
+    /// `P = L Rᵀ` (column-major 36 x 36), kept so that it is not zeroed at every element.
+    product: Box<[f64]>,
 }
 
 impl Default for TangentPairs {
@@ -43,6 +45,7 @@ impl Default for TangentPairs {
             l: vec![0.0; N_DOF * MAX_PAIRS].into_boxed_slice(),
             r: vec![0.0; N_DOF * MAX_PAIRS].into_boxed_slice(),
             len: 0,
+            product: vec![0.0; N_DOF * N_DOF].into_boxed_slice(),
         }
     }
 }
@@ -76,15 +79,31 @@ impl TangentPairs {
     /// Adds `(P + Pᵀ)/2` with `P = Σ_k l_k r_kᵀ` into `k_mat` (row-major) and forgets the pairs.
     #[inline(always)]
     pub fn add_into(&mut self, k_mat: &mut ElementMatrix) {
-        if self.len == 0 {
+        self.combine_into(k_mat, |k| k);
+    }
+
+    /// Writes `0 + (P + Pᵀ)/2` into `k_mat`, what [`TangentPairs::add_into`] gives on a zeroed
+    /// matrix to the bit (signed zeros included), without zeroing it first; forgets the pairs.
+    #[inline(always)]
+    pub fn write_into(&mut self, k_mat: &mut ElementMatrix) {
+        self.combine_into(k_mat, |_| 0.0);
+    }
+
+    /// `k_ij = start(k_ij) + (P_ij + P_ji)/2` for every entry.
+    #[inline(always)]
+    fn combine_into(&mut self, k_mat: &mut ElementMatrix, start: impl Fn(f64) -> f64) {
+        let n = self.len;
+        if n == 0 {
+            for k in k_mat.iter_mut().flatten() {
+                *k = start(*k);
+            }
             return;
         }
-        let n = self.len;
         let l = MatRef::from_column_major_slice(&self.l[..N_DOF * n], N_DOF, n);
         let r = MatRef::from_column_major_slice(&self.r[..N_DOF * n], N_DOF, n);
-        let mut p = [0.0; N_DOF * N_DOF];
+        let p = &mut self.product;
         matmul(
-            MatMut::from_column_major_slice_mut(&mut p, N_DOF, N_DOF),
+            MatMut::from_column_major_slice_mut(p, N_DOF, N_DOF),
             Accum::Replace,
             l,
             r.transpose(),
@@ -94,7 +113,7 @@ impl TangentPairs {
         for (i, row) in k_mat.iter_mut().enumerate() {
             for (j, k) in row.iter_mut().enumerate() {
                 // p is column-major: P(i, j) = p[i + 36 j].
-                *k += 0.5 * (p[i + N_DOF * j] + p[j + N_DOF * i]);
+                *k = start(*k) + 0.5 * (p[i + N_DOF * j] + p[j + N_DOF * i]);
             }
         }
         self.len = 0;
@@ -140,6 +159,38 @@ mod tests {
             }
         }
         assert!(worst < 1e-13, "worst entry error {worst:e}");
+    }
+
+    #[test]
+    fn writing_gives_the_bits_of_adding_into_a_zeroed_matrix() {
+        let fill = |pairs: &mut TangentPairs| {
+            for k in 0..11 {
+                pairs.push(|l, r| {
+                    for i in 0..N_DOF {
+                        // Some exact zeros and negative zeros among the products.
+                        l[i] = if i % 7 == 0 { 0.0 } else { wobble(100 * k + i) };
+                        r[i] = if i % 5 == 0 {
+                            -0.0
+                        } else {
+                            wobble(100 * k + 50 + i)
+                        };
+                    }
+                });
+            }
+        };
+        let mut pairs = TangentPairs::default();
+        fill(&mut pairs);
+        let mut added: ElementMatrix = [[0.0; N_DOF]; N_DOF];
+        pairs.add_into(&mut added);
+        fill(&mut pairs);
+        let mut written: ElementMatrix = [[f64::NAN; N_DOF]; N_DOF];
+        pairs.write_into(&mut written);
+        for (a, w) in added.iter().flatten().zip(written.iter().flatten()) {
+            assert_eq!(a.to_bits(), w.to_bits());
+        }
+        // No pairs: zeros written.
+        pairs.write_into(&mut written);
+        assert!(written.iter().flatten().all(|&v| v.to_bits() == 0));
     }
 
     #[test]

@@ -2074,9 +2074,6 @@ fn element_run(
         let e = net.mesh.element_coords(xt, el);
         let ed = net.mesh.element_coords(vt, el);
         let mut f: ElementVector = [0.0; 36];
-        if maps.is_some() {
-            *k = [[0.0; 36]; 36];
-        }
         element_force(
             table,
             &net.mesh.element_references[el],

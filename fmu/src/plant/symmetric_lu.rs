@@ -657,7 +657,9 @@ mod tests {
     #[test]
     fn largest_abs_is_the_running_max_of_the_magnitudes() {
         let fold = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        let mut v: Vec<f64> = (0..37).map(|i| ((i as f64) * 1.7).sin() * (i as f64)).collect();
+        let mut v: Vec<f64> = (0..37)
+            .map(|i| ((i as f64) * 1.7).sin() * (i as f64))
+            .collect();
         for len in [0, 1, 7, 8, 9, 16, 37] {
             assert_eq!(largest_abs(&v[..len]).to_bits(), fold(&v[..len]).to_bits());
         }
