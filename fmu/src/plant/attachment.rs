@@ -161,12 +161,16 @@ impl Attachment {
     }
 }
 
-/// The slaves' body-frame values and rates ([`Attachment::body_motion`]) at the last time asked
-/// for: every Newton iterate of a step needs them at the step's end, where the rods' closing
-/// profile (trigonometry per rod point) is the same for all of them. Interior mutability, as
-/// the step is `&self`; cloning gives an empty memo.
+/// The slaves' body-frame values and rates ([`Attachment::body_motion`]) at the last time and
+/// rod geometry asked for: every Newton iterate of a step needs them at the step's end, where
+/// the rods' closing profile (trigonometry per rod point) is the same for all of them. The
+/// geometry is part of the key because `Plant::params` is public. Interior mutability, as the
+/// step is `&self`; cloning gives an empty memo.
 #[derive(Default)]
-pub struct SlaveMotions(std::sync::Mutex<Option<(u64, Arc<Motions>)>>);
+pub struct SlaveMotions(std::sync::Mutex<Option<Memo>>);
+
+/// What [`SlaveMotions`] keeps: the time's bits, the geometry and the motions.
+type Memo = (u64, RodGeometry, Arc<Motions>);
 
 /// Per slave: body-frame value and rate (m and m/s for positions, - and 1/s for slopes).
 pub type Motions = Vec<(Vector3<f64>, Vector3<f64>)>;
@@ -175,8 +179,8 @@ impl SlaveMotions {
     /// `body_motion(k, rods, t)` for every slave `k` of `attach`, computed once per `t` (s).
     pub fn at(&self, attach: &Attachment, rods: &RodGeometry, t: f64) -> Arc<Motions> {
         let mut memo = self.0.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some((bits, motions)) = memo.as_ref() {
-            if *bits == t.to_bits() {
+        if let Some((bits, geometry, motions)) = memo.as_ref() {
+            if *bits == t.to_bits() && geometry == rods {
                 return motions.clone();
             }
         }
@@ -185,7 +189,7 @@ impl SlaveMotions {
                 .map(|k| attach.body_motion(k, rods, t))
                 .collect::<Vec<_>>(),
         );
-        *memo = Some((t.to_bits(), motions.clone()));
+        *memo = Some((t.to_bits(), rods.clone(), motions.clone()));
         motions
     }
 }
@@ -206,6 +210,29 @@ impl std::fmt::Debug for SlaveMotions {
 mod tests {
     use super::*;
     use crate::ancf::mesh::PocketGeometry;
+
+    #[test]
+    fn the_memo_follows_the_time_and_the_rod_geometry() {
+        let mesh = Mesh::pocket(&PocketGeometry::with_element_size(2.0)).unwrap();
+        let mut rods = RodGeometry::default();
+        let a = Attachment::new(&mesh, &rods).unwrap();
+        let memo = SlaveMotions::default();
+        let direct = |rods: &RodGeometry, t: f64| -> Motions {
+            (0..a.slaves.len())
+                .map(|k| a.body_motion(k, rods, t))
+                .collect()
+        };
+        for t in [0.0, 8.0, 8.0, 9.5] {
+            assert_eq!(*memo.at(&a, &rods, t), direct(&rods, t), "t = {t}");
+        }
+        // Another closing schedule at the same time is recomputed, not served from the memo.
+        rods.t_close *= 2.0;
+        assert_ne!(
+            direct(&rods, 9.5),
+            *memo.at(&a, &RodGeometry::default(), 9.5)
+        );
+        assert_eq!(*memo.at(&a, &rods, 9.5), direct(&rods, 9.5));
+    }
 
     #[test]
     fn slaves_match_the_mesh_reference_at_rest() {

@@ -58,7 +58,7 @@ use crate::capture::vtk::{BodyFrame, NetFrame, VtkWriter};
 use crate::capture::winch::ClosingLine;
 
 use anderson::Anderson;
-use attachment::{Attachment, SlaveMotions, SlotKind, SlotRole};
+use attachment::{Attachment, Motions, SlaveMotions, SlotKind, SlotRole};
 use body::{skew, BodyState, MassProperties};
 use helpers::Helpers;
 use linear_solver::{pattern_key, unkey, Assembly, Factorised, SymbolicCache};
@@ -756,7 +756,7 @@ impl Plant {
             .map_err(|e| param_err("vtk_dir", e))
     }
 
-    fn slot_map(&self, slot: usize, sc1: &BodyState, t1: f64) -> SlotMap {
+    fn slot_map(&self, slot: usize, sc1: &BodyState, motions: &Motions) -> SlotMap {
         let isc = 3 * self.attach.n_free;
         match self.attach.roles[slot] {
             SlotRole::Free(k) => {
@@ -770,7 +770,7 @@ impl Plant {
                 }
             }
             SlotRole::Slave(k) => {
-                let (p, _) = self.slave_motions.at(&self.attach, &self.params.rods, t1)[k];
+                let (p, _) = motions[k];
                 let mut g = SMatrix::<f64, 3, 6>::zeros();
                 if self.attach.slaves[k].kind == SlotKind::Position {
                     g.fixed_view_mut::<3, 3>(0, 0)
@@ -791,8 +791,11 @@ impl Plant {
     /// order: for each element, the entries of [`element_entries`]. The columns
     /// and widths of the slot maps depend only on the slot roles, so the pattern is fixed.
     fn element_keys(&self) -> Vec<u64> {
+        let motions = self
+            .slave_motions
+            .at(&self.attach, &self.params.rods, self.state.t);
         let maps: Vec<SlotMap> = (0..self.state.x.len() / 3)
-            .map(|slot| self.slot_map(slot, &self.state.sc, self.state.t))
+            .map(|slot| self.slot_map(slot, &self.state.sc, &motions))
             .collect();
         let mut keys = Vec::with_capacity(self.mesh.elements.len() * VALUES_PER_ELEMENT);
         for me in &self.mesh.elements {
@@ -1309,9 +1312,10 @@ impl Plant {
         let rho = self.material.areal_density();
         let beta = self.params.net.rayleigh_beta;
         let maps: Option<Arc<Vec<SlotMap>>> = jac.as_ref().map(|_| {
+            let motions = self.slave_motions.at(&self.attach, &self.params.rods, t1);
             Arc::new(
                 (0..n_dof / 3)
-                    .map(|slot| self.slot_map(slot, &sc1, t1))
+                    .map(|slot| self.slot_map(slot, &sc1, &motions))
                     .collect(),
             )
         });
