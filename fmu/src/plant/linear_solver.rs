@@ -81,7 +81,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, Mat, MatMut, Par, Side};
 
 use super::symmetric_lu::NumericSymmetricLu;
-use super::symmetric_lu::{largest_abs, SymbolicSymmetricLu};
+use super::symmetric_lu::SymbolicSymmetricLu;
 
 // Sequential throughout (faer is built without rayon, see the workspace Cargo.toml): on these
 // matrices threads cost more than they bring, and the FMU must not start a pool in its host.
@@ -180,6 +180,24 @@ pub(super) fn all_finite(v: &[f64]) -> bool {
         }
     }
     lanes.iter().chain(rest).all(|x| x.is_finite())
+}
+
+/// `max |v_i|` over the entries of `v` that are not NaN (0 for none), as
+/// `v.iter().fold(0.0, |m, x| m.max(x.abs()))` gives it, in eight independent lanes: the max is
+/// exact in any order, and one running max over 1e5 values was a chain of dependent steps.
+pub(super) fn largest_abs(v: &[f64]) -> f64 {
+    let mut lanes = [0.0f64; 8];
+    let chunks = v.chunks_exact(8);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for (l, x) in lanes.iter_mut().zip(c) {
+            *l = l.max(x.abs());
+        }
+    }
+    lanes
+        .iter()
+        .chain(rest.iter())
+        .fold(0.0f64, |m, x| m.max(x.abs()))
 }
 
 /// Where each entry of a pattern goes in the value buffer `[A11 (CSC) | A12 | A21 | A22]`
@@ -1203,6 +1221,24 @@ mod tests {
         assert!((x[n - 1] - b[0]).abs() < 1e-15);
         assert!((x[0] - (b[n - 1] - b[0])).abs() < 1e-15);
         assert!((1..n - 1).all(|i| (x[i] - b[i] / 2.0).abs() < 1e-15));
+    }
+
+    #[test]
+    fn largest_abs_is_the_running_max_of_the_magnitudes() {
+        let fold = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let mut v: Vec<f64> = (0..37)
+            .map(|i| ((i as f64) * 1.7).sin() * (i as f64))
+            .collect();
+        for len in [0, 1, 7, 8, 9, 16, 37] {
+            assert_eq!(largest_abs(&v[..len]).to_bits(), fold(&v[..len]).to_bits());
+        }
+        // A NaN is passed over as f64::max does; an infinity wins.
+        v[3] = f64::NAN;
+        v[35] = f64::NAN;
+        assert_eq!(largest_abs(&v), fold(&v));
+        assert!(largest_abs(&v).is_finite());
+        v[20] = f64::NEG_INFINITY;
+        assert_eq!(largest_abs(&v), f64::INFINITY);
     }
 
     #[test]

@@ -1919,9 +1919,10 @@ impl NetElements {
     /// - With `maps` (a Newton matrix is assembled), thread `w` takes a contiguous share of the
     ///   runs. The caller's matrix values go straight into `values` (when given), the helpers'
     ///   are appended in order.
-    /// - Without, the threads take [`FORCE_CHUNK`] elements at a time, whichever is free, so
-    ///   that the helpers carry more of the loop while the caller is busy with `meanwhile`; the
-    ///   element forces are then summed run by run in mesh order, as with the fixed shares.
+    /// - Without, [`NetElements::shared_forces`]: the threads take [`FORCE_CHUNK`] elements at
+    ///   a time, whichever is free, so that the helpers carry more of the loop while the caller
+    ///   is busy with `meanwhile`; the element forces are then summed run by run in mesh order,
+    ///   as with the fixed shares.
     fn forces<R>(
         &self,
         helpers: &Helpers,
@@ -1937,27 +1938,25 @@ impl NetElements {
             .map(|k| k * n / ELEMENT_RUNS..(k + 1) * n / ELEMENT_RUNS)
             .collect();
         let workers = threads.clamp(1, ELEMENT_RUNS);
-        if maps.is_none() && workers > 1 {
+        let Some(maps) = maps else {
             return self.shared_forces(helpers, workers, xt, vt, &runs, meanwhile);
-        }
+        };
         let share = |w: usize| w * ELEMENT_RUNS / workers..(w + 1) * ELEMENT_RUNS / workers;
         let (mut own, mut own_spare) = (Vec::new(), Vec::new());
         let (first, spare) = values.unwrap_or((&mut own, &mut own_spare));
         spare.resize_with(workers.saturating_sub(1).max(spare.len()), Vec::new);
-        let slots = maps.map(|m| m.as_slice());
         let pending: Vec<_> = (1..workers)
             .map(|w| {
-                let (net, xt, vt, maps) = (self.clone(), xt.clone(), vt.clone(), maps.cloned());
+                let (net, xt, vt, maps) = (self.clone(), xt.clone(), vt.clone(), maps.clone());
                 let runs = runs[share(w)].to_vec();
                 let mut vals = std::mem::take(&mut spare[w - 1]);
                 helpers.run(w - 1, move || {
                     let elements = runs[runs.len() - 1].end - runs[0].start;
-                    let maps = maps.as_deref().map(Vec::as_slice);
                     vals.clear();
-                    vals.reserve(maps.map_or(0, |_| elements * VALUES_PER_ELEMENT));
+                    vals.reserve(elements * VALUES_PER_ELEMENT);
                     let parts: Vec<ElementPart> = runs
                         .iter()
-                        .map(|r| net.run(r.clone(), &xt, &vt, maps, &mut vals))
+                        .map(|r| net.run(r.clone(), &xt, &vt, &maps, &mut vals))
                         .collect();
                     (parts, vals)
                 })
@@ -1966,7 +1965,7 @@ impl NetElements {
         let during = meanwhile();
         let mut parts: Vec<ElementPart> = runs[share(0)]
             .iter()
-            .map(|r| self.run(r.clone(), xt, vt, slots, first))
+            .map(|r| self.run(r.clone(), xt, vt, maps, first))
             .collect();
         for (w, job) in pending.into_iter().enumerate() {
             let (more, vals) = job.wait();
@@ -1977,9 +1976,10 @@ impl NetElements {
         (parts, during)
     }
 
-    /// [`NetElements::forces`] without a matrix on `workers` threads: the elements in chunks
-    /// of [`FORCE_CHUNK`] taken by whichever thread is free (the caller once `meanwhile` is
-    /// done), then the impulses of `runs` summed element by element in mesh order.
+    /// [`NetElements::forces`] without a matrix on `workers` threads (one: the caller alone):
+    /// the elements in chunks of [`FORCE_CHUNK`] taken by whichever thread is free (the caller
+    /// once `meanwhile` is done), then the impulses of `runs` summed element by element in mesh
+    /// order.
     fn shared_forces<R>(
         &self,
         helpers: &Helpers,
@@ -2039,14 +2039,14 @@ impl NetElements {
         (parts, during)
     }
 
-    /// The elements `els`: internal force (elastic and Kelvin-Voigt) and, with `maps`, the
-    /// matrix values with the tangent of [`NEWTON_BENDING_TANGENT`].
+    /// The elements `els`: internal force (elastic and Kelvin-Voigt) and the matrix values over
+    /// the slot maps `maps` with the tangent of [`NEWTON_BENDING_TANGENT`].
     fn run(
         &self,
         els: std::ops::Range<usize>,
         xt: &[f64],
         vt: &[f64],
-        maps: Option<&[SlotMap]>,
+        maps: &[SlotMap],
         values: &mut Vec<f64>,
     ) -> ElementPart {
         with_tangent_pairs(|pairs| element_run(self, els, xt, vt, maps, values, pairs))
@@ -2062,7 +2062,7 @@ fn element_run(
     els: std::ops::Range<usize>,
     xt: &[f64],
     vt: &[f64],
-    maps: Option<&[SlotMap]>,
+    maps: &[SlotMap],
     values: &mut Vec<f64>,
     pairs: &mut TangentPairs,
 ) -> ElementPart {
@@ -2086,24 +2086,22 @@ fn element_run(
             Some(&ed),
             net.beta,
             &mut f,
-            maps.is_some().then_some((&mut *k, net.req)),
+            Some((&mut *k, net.req)),
             NEWTON_BENDING_TANGENT,
             pairs,
         );
-        if let Some(maps) = maps {
-            let block = |a: usize, b: usize| {
-                let mab = rho * table.unit_mass[a][b];
-                let mut blk = Matrix3::zeros();
-                for i in 0..3 {
-                    for j in 0..3 {
-                        blk[(i, j)] = h * k[3 * a + i][3 * b + j];
-                    }
-                    blk[(i, i)] += mab;
+        let block = |a: usize, b: usize| {
+            let mab = rho * table.unit_mass[a][b];
+            let mut blk = Matrix3::zeros();
+            for i in 0..3 {
+                for j in 0..3 {
+                    blk[(i, j)] = h * k[3 * a + i][3 * b + j];
                 }
-                blk
-            };
-            element_entries(maps, me, block, |_, _, v| values.push(v));
-        }
+                blk[(i, i)] += mab;
+            }
+            blk
+        };
+        element_entries(maps, me, block, |_, _, v| values.push(v));
         add_impulse(&mut part, me, h, &f);
     }
     part

@@ -37,7 +37,7 @@
 //! [`GROWTH_LIMIT`], is refused (`None`), and the caller factorises with faer's LU instead;
 //! a non-finite entry likewise.
 
-use super::linear_solver::all_finite;
+use super::linear_solver::{all_finite, largest_abs};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::lu::partial_pivoting::factor::{lu_in_place, lu_in_place_scratch};
 use faer::linalg::matmul::matmul;
@@ -510,24 +510,6 @@ impl SymbolicSymmetricLu {
     }
 }
 
-/// `max |v_i|` over the entries of `v` that are not NaN (0 for none), as
-/// `v.iter().fold(0.0, |m, x| m.max(x.abs()))` gives it, in eight independent lanes: the max is
-/// exact in any order, and one running max over 1e5 values was a chain of dependent steps.
-pub(super) fn largest_abs(v: &[f64]) -> f64 {
-    let mut lanes = [0.0f64; 8];
-    let chunks = v.chunks_exact(8);
-    let rest = chunks.remainder();
-    for c in chunks {
-        for (l, x) in lanes.iter_mut().zip(c) {
-            *l = l.max(x.abs());
-        }
-    }
-    lanes
-        .iter()
-        .chain(rest.iter())
-        .fold(0.0f64, |m, x| m.max(x.abs()))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -652,24 +634,6 @@ mod tests {
         sym.solve_in_place(&lu, MatMut::from_column_major_slice_mut(&mut b, n, k));
         let err = max_difference(&xs, &b);
         assert!(err < 1e-8, "error {err:.2e}");
-    }
-
-    #[test]
-    fn largest_abs_is_the_running_max_of_the_magnitudes() {
-        let fold = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        let mut v: Vec<f64> = (0..37)
-            .map(|i| ((i as f64) * 1.7).sin() * (i as f64))
-            .collect();
-        for len in [0, 1, 7, 8, 9, 16, 37] {
-            assert_eq!(largest_abs(&v[..len]).to_bits(), fold(&v[..len]).to_bits());
-        }
-        // A NaN is passed over as f64::max does; an infinity wins.
-        v[3] = f64::NAN;
-        v[35] = f64::NAN;
-        assert_eq!(largest_abs(&v), fold(&v));
-        assert!(largest_abs(&v).is_finite());
-        v[20] = f64::NEG_INFINITY;
-        assert_eq!(largest_abs(&v), f64::INFINITY);
     }
 
     #[test]
