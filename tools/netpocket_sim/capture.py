@@ -12,6 +12,7 @@ from .interface import FmuInterface
 from .master import MasterOptions, SimulationResult, simulate
 import numpy as np
 
+from .outcome import pocket_geometry_for
 from .report import TowReference, Windows, attitude_reference_for, run_metrics, tow_reference_for
 from .scenarios import Resolved, Scenario, resolve
 
@@ -24,7 +25,7 @@ class CaptureRun:
 
     scenario: Scenario
     result: SimulationResult
-    metrics: dict[str, float]
+    metrics: dict[str, float | bool | str]
     resolved: Resolved
     reference: TowReference | None
     attitude_reference: np.ndarray | None = None
@@ -47,7 +48,8 @@ def run_capture(
 ) -> CaptureRun:
     """Run ``scenario`` on the two FMUs and compute system.md's metrics: the attitude error
     from the plant's quaternion ``sc.q`` against the controller's q_d, the position error of
-    ``sc.r`` against the controller's tow reference (:func:`~.report.tow_reference_for`).
+    ``sc.r`` against the controller's tow reference (:func:`~.report.tow_reference_for`), and
+    the capture outcome against the run's pocket (:func:`~.outcome.pocket_geometry_for`).
 
     Args:
         stop_time, step_size: s; override the scenario's (which override the plant's defaults).
@@ -76,5 +78,6 @@ def run_capture(
     wall = time.perf_counter() - started
     reference = tow_reference_for(controller, resolved.controller)
     q_d = attitude_reference_for(controller, resolved.controller)
-    values = run_metrics(result.data, windows, q_ref=q_d, r_ref=reference)
+    pocket = pocket_geometry_for(plant, resolved.plant)
+    values = run_metrics(result.data, windows, q_ref=q_d, r_ref=reference, pocket=pocket)
     return CaptureRun(scenario, result, values, resolved, reference, q_d, wall)

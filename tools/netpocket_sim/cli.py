@@ -11,6 +11,9 @@
 - ``ssp --scenario escape --out out/ [--run]``: writes ``out/<scenario>.ssp`` and, with
   ``--run``, runs it with this package's master and with fmpy's SSP runner.
 - ``scenarios``: list the built-in scenarios.
+
+``capture`` also writes ``out/metrics.json`` (the same metrics, the capture outcome and its
+verdict included; docs/outcome.md).
 """
 
 from __future__ import annotations
@@ -18,8 +21,8 @@ from __future__ import annotations
 import argparse
 import sys
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -58,7 +61,7 @@ def _parse_value(text: str) -> float | int | bool:
 def _cmd_capture(a: argparse.Namespace) -> int:
     from .capture import run_capture
     from .plots import plot_run
-    from .report import metrics_markdown
+    from .report import metrics_json, metrics_markdown
     from .scenarios import load_scenario
 
     plant, ctl = _fmus(a.fmu_dir)
@@ -94,8 +97,18 @@ def _cmd_capture(a: argparse.Namespace) -> int:
         status += "\npaper's bounds: " + ", ".join(f"{k} = {v:g}" for k, v in scenario.expected.items()) + "\n"
     status += f"\nwall time of the run: {run.wall_time:.1f} s\n"
     (out / "metrics.md").write_text(table + status)
+    (out / "metrics.json").write_text(
+        metrics_json(
+            run.metrics,
+            scenario=scenario.name,
+            status=run.result.status,
+            last_time_s=run.result.last_time,
+            wall_time_s=run.wall_time,
+            message=run.result.message,
+        )
+    )
     print(table + status)
-    print(f"wrote {out / (scenario.name + '.csv')}, {out / 'metrics.md'}, {len(figures)} figures")
+    print(f"wrote {out / (scenario.name + '.csv')}, {out / 'metrics.md'}, {out / 'metrics.json'}, {len(figures)} figures")
     return 0 if run.result.status == "completed" else 3
 
 

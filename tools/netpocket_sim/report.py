@@ -3,18 +3,24 @@
 Windows (system.md): the capture phase is [t_0, t_tow) and the tow [t_tow, t_end] (from the
 plant's ``phase`` output when recorded, else ``t_tow`` = 10 s); jitter, windowed RMS and tow
 force statistics are taken over the tow (or, for runs that end before it, over the second half
-of the run); the impact excursion over ``impact_window`` s after the first contact.
+of the run); the impact excursion over ``impact_window`` s after the first contact. The capture
+outcome (:mod:`.outcome`, docs/outcome.md) joins them: where the target is relative to the
+pocket, how the net holds it through the tow and the run's one-word ``verdict``.
 """
 
 from __future__ import annotations
 
+import json
+import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Callable, Mapping
 
 import numpy as np
 
 from . import metrics as m
+from . import outcome
 from .interface import FmuInterface, Scalar
+from .outcome import PocketGeometry
 
 AXES = ("x", "y", "z")
 
@@ -136,8 +142,11 @@ def run_metrics(
     windows: Windows = Windows(),
     q_ref: np.ndarray | None = None,
     r_ref: Callable[[np.ndarray], np.ndarray] | None = None,
-) -> dict[str, float]:
-    """system.md's metrics of a recorded run (a :class:`~.master.SimulationResult`'s data).
+    pocket: PocketGeometry | None = None,
+) -> dict[str, float | bool | str]:
+    """system.md's metrics of a recorded run (a :class:`~.master.SimulationResult`'s data),
+    then the capture outcome of :func:`~.outcome.outcome_metrics` against ``pocket`` (the
+    plant's default pocket if None; :func:`~.outcome.pocket_geometry_for` gives a run's).
 
     Keys: ``<metric>.<axis>`` for per-axis metrics, e.g. ``att_jitter_deg.y``,
     ``pos_rms_m.z``; scalars ``first_contact_s``, ``tow_force_max_N``, ``tow_force_mean_N``,
@@ -149,9 +158,11 @@ def run_metrics(
     leaves fewer than 2 tow samples before it): the paper's capture has no strike, and the
     strike's shake dominates the jitter of the runs that have one. Metrics whose signals were
     not recorded are absent; the impact excursion is NaN-free: absent when no contact happened.
+    The outcome's values are floats but for ``verdict`` and ``force_peaks_from`` (words) and
+    ``closure_force_decayed``, ``tow_inside_pocket`` (bools).
     """
     t = data["time"].astype(float)
-    out: dict[str, float] = {"t_end_s": float(t[-1])}
+    out: dict[str, float | bool | str] = {"t_end_s": float(t[-1])}
     if t.size < 3:
         raise ValueError(f"data: {t.size} samples; metrics need at least 3")
     phase = data["phase"] if "phase" in (data.dtype.names or ()) else None
@@ -228,6 +239,7 @@ def run_metrics(
         out["face_force_max_N"] = float(np.max(face)) if face.size else 0.0
         if t_strike is not None:
             out["first_face_contact_s"] = t_strike
+    out.update(outcome.outcome_metrics(data, pocket or PocketGeometry(), windows.t_tow))
     return out
 
 
@@ -253,8 +265,18 @@ _LABELS = {
 }
 
 
-def metrics_markdown(values: Mapping[str, float], title: str = "") -> str:
-    """A Markdown table: per-axis metrics as rows with x, y, z columns, then scalars."""
+def _cell(value: float | bool | str) -> str:
+    """A table cell: bools as yes / no, words as they are, numbers to 6 digits."""
+    if isinstance(value, (bool, np.bool_)):
+        return "yes" if value else "no"
+    if isinstance(value, str):
+        return value
+    return f"{value:.6g}"
+
+
+def metrics_markdown(values: Mapping[str, float | bool | str], title: str = "") -> str:
+    """A Markdown table: per-axis metrics as rows with x, y, z columns, then scalars, then the
+    capture outcome (the keys of :data:`.outcome.LABELS`) in a table of its own."""
     lines = [f"### {title}", ""] if title else []
     lines += ["| metric | x | y | z |", "| --- | ---: | ---: | ---: |"]
     seen: list[str] = []
@@ -267,7 +289,29 @@ def metrics_markdown(values: Mapping[str, float], title: str = "") -> str:
         cells = [f"{values.get(f'{base}.{a}', float('nan')):.4g}" for a in AXES]
         lines.append(f"| {_LABELS.get(base, base)} | " + " | ".join(cells) + " |")
     scalars = [k for k in values if not ("." in k and k.rsplit(".", 1)[1] in AXES)]
-    if scalars:
+    plain = [k for k in scalars if k not in outcome.LABELS]
+    if plain:
         lines += ["", "| quantity | value |", "| --- | ---: |"]
-        lines += [f"| {_LABELS.get(k, k)} | {values[k]:.6g} |" for k in scalars]
+        lines += [f"| {_LABELS.get(k, k)} | {_cell(values[k])} |" for k in plain]
+    result = [k for k in scalars if k in outcome.LABELS]
+    if result:
+        lines += ["", "| capture outcome | value |", "| --- | ---: |"]
+        lines += [f"| {outcome.LABELS[k]} | {_cell(values[k])} |" for k in result]
     return "\n".join(lines) + "\n"
+
+
+def _plain(value: object) -> object:
+    """A JSON-ready value: numpy scalars as Python ones, non-finite floats as None."""
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def metrics_json(values: Mapping[str, float | bool | str], **extra: object) -> str:
+    """The metrics as a JSON object (``extra`` keys first, e.g. the scenario and the run's
+    status; non-finite numbers as null), indented, with a final newline."""
+    doc = {k: _plain(v) for k, v in extra.items()}
+    doc["metrics"] = {k: _plain(v) for k, v in values.items()}
+    return json.dumps(doc, indent=2, allow_nan=False) + "\n"
