@@ -10,6 +10,11 @@
   ``out/sweep_<scenario>.csv``.
 - ``ssp --scenario escape --out out/ [--run]``: writes ``out/<scenario>.ssp`` and, with
   ``--run``, runs it with this package's master and with fmpy's SSP runner.
+- ``convergence --scenario escape --mesh 2 1 0.5 --out docs/``: the scenario at each net
+  element size (m), one run after the other; writes ``docs/convergence_<scenario>.md`` (per
+  mesh the outcome and wall time, and each mesh's agreement with the next finer one) and
+  ``docs/img/convergence_<scenario>.png`` (contact force and target depth of every mesh),
+  both rewritten after each run.
 - ``scenarios``: list the built-in scenarios.
 
 ``capture`` also writes ``out/metrics.json`` (the same metrics, the capture outcome and its
@@ -170,6 +175,37 @@ def _cmd_ssp(a: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_convergence(a: argparse.Namespace) -> int:
+    from .convergence import mesh_for, run_convergence, write_convergence
+    from .scenarios import load_scenario
+
+    for size in a.mesh:
+        mesh_for(size)  # bad sizes fail before any run
+    plant, ctl = _fmus(a.fmu_dir)
+    scenario = load_scenario(a.scenario)
+    command = "python -m netpocket_sim convergence " + " ".join(
+        [f"--scenario {a.scenario}", "--mesh " + " ".join(f"{s:g}" for s in a.mesh)]
+        + ([f"--stop-time {a.stop_time:g}"] if a.stop_time is not None else [])
+        + ([f"--step-size {a.step_size:g}"] if a.step_size is not None else [])
+    )
+    written: list = []
+
+    def write(runs) -> None:
+        written[:] = write_convergence(a.out, scenario.name, scenario.description, runs, command)
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        runs = run_convergence(
+            plant, ctl, scenario, a.mesh, stop_time=a.stop_time, step_size=a.step_size,
+            scheme=a.scheme, wall_limit=a.wall_limit, after_each=write,
+        )
+    for message in sorted({str(w.message) for w in caught}):
+        print(f"warning: {message}", file=sys.stderr)
+    print(Path(written[0]).read_text())
+    print(f"wrote {written[0]}, {written[1]}")
+    return 0 if all(r.completed for r in runs) else 3
+
+
 def _cmd_scenarios(a: argparse.Namespace) -> int:
     from .scenarios import list_scenarios, load_scenario
 
@@ -184,10 +220,10 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m netpocket_sim", description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="command", required=True)
 
-    def common(p: argparse.ArgumentParser) -> None:
+    def common(p: argparse.ArgumentParser, out: str = "out") -> None:
         p.add_argument("--scenario", default="escape", help="built-in name or a .toml/.json file (default escape)")
         p.add_argument("--fmu-dir", default="dist", help="folder with NetPocket.fmu and AttitudeController.fmu")
-        p.add_argument("--out", default="out", help="output folder (default out)")
+        p.add_argument("--out", default=out, help=f"output folder (default {out})")
         p.add_argument("--stop-time", type=float, default=None, help="s (default: the scenario's)")
         p.add_argument("--step-size", type=float, default=None, help="communication step, s")
 
@@ -211,6 +247,15 @@ def build_parser() -> argparse.ArgumentParser:
     common(p)
     p.add_argument("--run", action="store_true", help="also run it (this master and fmpy's runner)")
     p.set_defaults(func=_cmd_ssp)
+    p = sub.add_parser("convergence", help="mesh-convergence study of a scenario")
+    common(p, out="docs")
+    p.add_argument(
+        "--mesh", type=float, nargs="+", default=[2.0, 1.0, 0.5],
+        help="net element sizes, m (default 2 1 0.5); run coarse to fine",
+    )
+    p.add_argument("--scheme", default="gauss-seidel", choices=["gauss-seidel", "jacobi"])
+    p.add_argument("--wall-limit", type=float, default=None, help="s of wall time per run")
+    p.set_defaults(func=_cmd_convergence)
     p = sub.add_parser("scenarios", help="list the built-in scenarios")
     p.set_defaults(func=_cmd_scenarios)
     return ap
