@@ -1,10 +1,10 @@
 """NetPocket, the whole plant, through fmpy (issue 6), with a simple PD loop written here.
 
 Runs on the coarse 2 m mesh (the plant's fast mode). Checks: the README's fmpy example works
-as printed; the paper's escape scenario captures (contact during closing, target enclosed at
-20 s and towed along y); total linear momentum changes by exactly the input impulse, with and
-without contact; the spin scenario runs and friction takes spin out of the target; FMU state
-save/restore mid-capture is bit-identical; bad parameters are refused naming the variable."""
+as printed; total linear momentum changes by exactly the input impulse, with and without
+contact; the spin scenario runs and friction takes spin out of the target; FMU state
+save/restore mid-capture is bit-identical; bad parameters are refused naming the variable.
+The capture and tow themselves are judged in test_capture.py, at the default mesh."""
 
 from __future__ import annotations
 
@@ -99,19 +99,10 @@ class Plant:
         self.s.freeInstance()
 
 
-def quintic(t, t0, duration, distance):
-    """Tow reference: position, velocity, acceleration of a quintic smooth step."""
-    s = np.clip((t - t0) / duration, 0.0, 1.0)
-    p = distance * (10 * s**3 - 15 * s**4 + 6 * s**5)
-    v = distance * (30 * s**2 - 60 * s**3 + 30 * s**4) / duration if 0 < s < 1 else 0.0
-    a = distance * (60 * s - 180 * s**2 + 120 * s**3) / duration**2 if 0 < s < 1 else 0.0
-    return p, v, a
-
-
 class PdLoop:
     """Attitude PD (natural frequency 1 rad/s, critically damped, per principal axis) and a
-    position PD on r - r_ref with the tow reference of system.md (+1 m along y, 10 to 20 s),
-    with the mass of spacecraft + net + target as the feedforward mass."""
+    position PD holding the spacecraft at the origin (gains from the mass of spacecraft + net
+    + target). The capture and the tow under the AttitudeController are in test_capture.py."""
 
     def __init__(self, plant: Plant):
         self.j = np.array([_start(plant.dir, f"sc.inertia[{i}]") for i in (1, 2, 3)])
@@ -122,10 +113,7 @@ class PdLoop:
         q, w = p.vec("sc.q", 4), p.vec("sc.w")
         sign = 1.0 if q[0] >= 0 else -1.0
         torque = -2 * self.j * sign * q[1:] - 2 * self.j * w   # u = -Kp q_v - Kd w
-        y, vy, ay = quintic(t, 10.0, 10.0, 1.0)
-        r_ref, v_ref = np.array([0.0, y, 0.0]), np.array([0.0, vy, 0.0])
-        force = -self.kp * (p.vec("sc.r") - r_ref) - self.kd * (p.vec("sc.v") - v_ref)
-        force[1] += self.m * ay
+        force = -self.kp * p.vec("sc.r") - self.kd * p.vec("sc.v")
         return force, torque
 
 
@@ -146,12 +134,6 @@ def run(plant: Plant, stop: float, h: float = 0.05, loop=None, force=None, torqu
     return col, inputs
 
 
-def body_frame(q, v):
-    """Rotate an inertial vector into the body frame of unit quaternion q (scalar first)."""
-    q0, qv = q[0], q[1:]
-    return v * (q0**2 - qv @ qv) + 2 * qv * (qv @ v) - 2 * q0 * np.cross(qv, v)
-
-
 def test_readme_fmpy_example_runs_as_printed(plant_fmu):
     readme = (ROOT / "README.md").read_text()
     block = re.search(r"```python\n(.*?)```", readme, re.S).group(1)
@@ -162,35 +144,6 @@ def test_readme_fmpy_example_runs_as_printed(plant_fmu):
         exec(compile(block, "README.md", "exec"), {})
     finally:
         os.chdir(cwd)
-
-
-@pytest.mark.long
-def test_escape_scenario_captures_and_tows_the_target(plant_dir):
-    """The paper's escaping target (5 mm/s along -y) on the coarse mesh, 20 s."""
-    p = Plant(plant_dir, {**coarse(plant_dir), "target.v0[2]": -0.005})
-    out, _ = run(p, 20.0, loop=PdLoop(p))
-    p.free()
-    t = out["time"]
-    capture = t <= 10.0
-    assert out["contact.points"][capture].max() > 0, "the closing net must touch the target"
-    # enclosed at 20 s: the target's centre lies inside the closed pocket, in the body frame
-    q_sc = np.array([out[f"sc.q[{i}]"][-1] for i in range(1, 5)])
-    rel = np.array([out[f"target.r[{i}]"][-1] - out[f"sc.r[{i}]"][-1] for i in (1, 2, 3)])
-    rb = body_frame(q_sc, rel)
-    y_root, depth = 1.0, 1.0 + 12.0 * math.cos(math.radians(35.4))
-    assert -depth < rb[1] < -y_root, rb
-    frac = (-rb[1] - y_root) / (depth - y_root)
-    r_allowed = 7.552 + (0.6 - 7.552) * frac   # the closed rods' cone at that depth
-    assert math.hypot(rb[0], rb[2]) < r_allowed, (rb, r_allowed)
-    # towed: during 10-20 s the target moves with the spacecraft along +y, not away along -y
-    i10 = np.searchsorted(t, 10.0)
-    dy_sc = out["sc.r[2]"][-1] - out["sc.r[2]"][i10]
-    dy_t = out["target.r[2]"][-1] - out["target.r[2]"][i10]
-    assert 0.8 < dy_sc < 1.2, dy_sc
-    assert dy_t > 0.5 * dy_sc, (dy_t, dy_sc)
-    print(f"escape: contact from t = {t[np.argmax(out['contact.points'] > 0)]:.2f} s, "
-          f"peak contact force {out['contact.force_norm'].max():.1f} N, target in body frame "
-          f"{rb.round(3)}, tow dy sc {dy_sc:.3f} m target {dy_t:.3f} m")
 
 
 @pytest.mark.parametrize("contact", [False, True])

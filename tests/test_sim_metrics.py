@@ -57,15 +57,22 @@ def test_attitude_error_rejects_bad_quaternions():
 
 
 def test_position_error_and_tow_profile():
-    t = np.linspace(0, 20, 2001)
-    ref = m.quintic_profile(t, 10.0, 10.0, 1.0)
-    assert ref[0] == 0 and ref[-1] == pytest.approx(1.0) and ref[1500] == pytest.approx(0.5)
-    # peak acceleration of the quintic: 10 sqrt(3) / 3 * D / T^2 = 5.7735e-2 m/s^2 (system.md: ~0.06)
+    t = np.linspace(0, 20, 20001)
+    ref = m.sustained_tow_profile(t, 10.0, 10.0, 1.0, 2.0)
+    # at rest before the start, 1 m at start + duration
+    assert np.all(ref[t <= 10.0] == 0) and ref[-1] == pytest.approx(1.0, rel=1e-12)
+    # held acceleration a0 = d / (0.15 R^2 + R (T - R) / 2 + (T - R)^2 / 2) = 1 / 40.6 m/s^2,
+    # half of it at mid-ramp (smoothstep at 1/2); differentiated numerically
     acc = np.gradient(np.gradient(ref, t), t)
-    assert np.max(np.abs(acc)) == pytest.approx(10 * math.sqrt(3) / 3 / 100, rel=2e-3)
+    held = (t > 12.1) & (t < 19.9)
+    np.testing.assert_allclose(acc[held], 1 / 40.6, rtol=1e-4)
+    assert acc[11000] == pytest.approx(0.5 / 40.6, rel=1e-3)
+    assert np.all(np.diff(acc[(t > 10.0) & (t < 12.0)]) > -1e-9)  # no overshoot on the ramp
     r = np.column_stack([0 * t, ref + 0.01 * np.sin(t), 0 * t])
     e = m.position_error(r, np.column_stack([0 * t, ref, 0 * t]))
     np.testing.assert_allclose(e[:, 1], 0.01 * np.sin(t), atol=1e-15)
+    with pytest.raises(ValueError, match="ramp: must be a positive"):
+        m.sustained_tow_profile(t, 10.0, 10.0, 1.0, 0.0)
 
 
 def test_jitter_amplitude_of_a_sine_is_its_amplitude():
@@ -183,8 +190,8 @@ def test_run_metrics_take_errors_against_the_controllers_references(controller_f
     np.testing.assert_allclose(q_d, [math.cos(half), 0, 0, math.sin(half)], atol=1e-15)
     np.testing.assert_array_equal(attitude_reference_for(ctl, {}), [1.0, 0.0, 0.0, 0.0])  # start values
     ref = tow_reference_for(ctl, {"tow.direction[1]": 1.0, "tow.r0[1]": 0.1, "tow.r0[3]": -0.2})
-    # the rest from the FMU's declared start values (system.md: 10 s, 10 s, 1 m, +y)
-    assert (ref.t_start, ref.duration, ref.distance) == tuple(ctl.start_value(n) for n in ("tow.t_start", "tow.duration", "tow.distance"))
+    # the rest from the FMU's declared start values (10 s, 10 s, 1 m, 2 s, +y)
+    assert (ref.t_start, ref.duration, ref.distance, ref.ramp) == tuple(ctl.start_value(n) for n in ("tow.t_start", "tow.duration", "tow.distance", "tow.ramp"))
     assert ref.direction == (1.0, ctl.start_value("tow.direction[2]"), 0.0) and ref.origin == (0.1, 0.0, -0.2)
 
     t = np.arange(2001) * 0.01
@@ -193,7 +200,7 @@ def test_run_metrics_take_errors_against_the_controllers_references(controller_f
     wobble = np.column_stack([np.cos(theta / 2), 0 * t, np.sin(theta / 2), 0 * t])
     q = m.quat_multiply(np.broadcast_to(q_d, wobble.shape), wobble)
     r_ref = ref(t)
-    s = 10 * ((t - 10) / 10).clip(0, 1) ** 3 - 15 * ((t - 10) / 10).clip(0, 1) ** 4 + 6 * ((t - 10) / 10).clip(0, 1) ** 5
+    s = m.sustained_tow_profile(t, ref.t_start, ref.duration, ref.distance, ref.ramp)
     np.testing.assert_allclose(r_ref, np.column_stack([0.1 + s / math.sqrt(2), s / math.sqrt(2), -0.2 + 0 * t]), atol=1e-15)
     r = r_ref + np.column_stack([0 * t, a_pos * np.sin(2 * np.pi * t), 0 * t])
     force = np.where(t >= 9.2, 40.0, 0.0)
@@ -226,6 +233,8 @@ def test_tow_reference_rejects_bad_values():
         TowReference(direction=(0.0, 0.0, 0.0))
     with pytest.raises(ValueError, match="tow.duration: must be a positive"):
         TowReference(duration=0.0)
+    with pytest.raises(ValueError, match="tow.ramp: must be a positive"):
+        TowReference(ramp=float("nan"))
 
 
 def test_face_contact_metrics_report_the_strike_on_the_spacecraft():

@@ -21,6 +21,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))
 
 from netpocket_sim.cli import main  # noqa: E402
 from netpocket_sim.interface import FmuInterface  # noqa: E402
+from netpocket_sim.metrics import sustained_tow_profile  # noqa: E402
 from netpocket_sim.scenarios import ScenarioWarning, list_scenarios, load_scenario, parse_scenario, resolve  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -81,16 +82,16 @@ def test_every_scenario_file_uses_only_variables_the_real_fmus_declare(fmus):
         ctl.check_settable(res.controller)
 
 
-def test_the_capture_scenarios_choose_the_coarse_mesh(fmus):
-    """The default capture scenario and the paper's second one set the plant's mesh
-    resolution explicitly to its coarse 2 m elements (3 around x 6 along a 5.78 m x 12 m
-    module), the mesh that runs a 20 s capture in a few minutes."""
+def test_the_capture_scenarios_run_on_the_plants_default_mesh(fmus):
+    """The paper's two scenarios leave the mesh to the plant, whose default is the 1 m mesh (6
+    elements around x 12 along a 5.78 m x 12 m module): the coarsest one whose capture agrees
+    with the 0.5 m mesh (docs/convergence_escape.md)."""
     plant = FmuInterface.read(fmus[0])
     for name in ("escape", "spin"):
         s = load_scenario(name)
-        assert s.plant["net.n_around"] == 3 and s.plant["net.n_along"] == 6, name
-        assert plant.has("net.n_around", "parameter") and plant.has("net.n_along", "parameter")
-    assert math.ceil(5.78 / 2.0) == 3 and math.ceil(12.0 / 2.0) == 6
+        assert "net.n_around" not in s.plant and "net.n_along" not in s.plant, name
+    assert plant.start_value("net.n_around") == math.ceil(5.78 / 1.0) == 6
+    assert plant.start_value("net.n_along") == math.ceil(12.0 / 1.0) == 12
 
 
 def _columns(path: pathlib.Path) -> dict[str, np.ndarray]:
@@ -145,7 +146,7 @@ def _check_outputs(name: str, out: pathlib.Path, stdout: str, stop: float, rows_
 def _recompute(ctl_fmu, scenario: str, out: pathlib.Path, rows: dict[str, list[float]]) -> dict[str, np.ndarray]:
     """system.md's metrics recomputed from the CSV: the attitude error 2 sign(q0) q_i (deg) of
     the plant quaternion (q_d = the controller's start value, identity) and the position error
-    against the quintic tow reference of the controller's tow.* values (the scenario's, else
+    against the sustained tow reference of the controller's tow.* values (the scenario's, else
     the FMU's declared start values)."""
     col = _columns(out / f"{scenario}.csv")
     t = col["time"]
@@ -155,10 +156,10 @@ def _recompute(ctl_fmu, scenario: str, out: pathlib.Path, rows: dict[str, list[f
     assert [val[f"q_d[{i}]"] for i in (1, 2, 3, 4)] == [1.0, 0.0, 0.0, 0.0]
     q = np.column_stack([col[f"sc.q[{i}]"] for i in (1, 2, 3, 4)])
     e_att = np.degrees(2 * np.where(q[:, 0] < 0, -1.0, 1.0)[:, None] * q[:, 1:])
-    tau = np.clip((t - val["tow.t_start"]) / val["tow.duration"], 0, 1)
     n = np.array([val[f"tow.direction[{i}]"] for i in (1, 2, 3)])
     r0 = np.array([val[f"tow.r0[{i}]"] for i in (1, 2, 3)])
-    r_ref = r0 + val["tow.distance"] * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)[:, None] * n / np.linalg.norm(n)
+    s = sustained_tow_profile(t, val["tow.t_start"], val["tow.duration"], val["tow.distance"], val["tow.ramp"])
+    r_ref = r0 + s[:, None] * n / np.linalg.norm(n)
     e_pos = np.column_stack([col[f"sc.r[{i}]"] for i in (1, 2, 3)]) - r_ref
     tow = t >= rows["start of the tow window (s)"][0] - 1e-9
     np.testing.assert_allclose(rows["attitude error peak (deg)"], np.abs(e_att).max(axis=0), rtol=1e-3)

@@ -127,13 +127,7 @@ impl Default for ControllerParams {
                 u_off: 0.15,
                 min_on_time: 0.02,
             },
-            tow: TowProfile {
-                start_time: 10.0,
-                duration: 10.0,
-                distance: 1.0,
-                direction: Vector3::y(),
-                origin: Vector3::zeros(),
-            },
+            tow: TowProfile::default(),
             position: PositionParams {
                 mass: 1610.0,
                 kp: 1.0,
@@ -250,8 +244,9 @@ real_parameters! {
     "pwpf.U_off", "1", 0.0, 1e3, "PWPF off threshold 0 <= U_off < U_on", |p| p.pwpf.u_off;
     "pwpf.t_on_min", "s", 0.0, 10.0, "PWPF minimum on-time (minimum impulse bit = torque_max * t_on_min)", |p| p.pwpf.min_on_time;
     "tow.t_start", "s", -1e9, 1e9, "start time of the tow (system.md: 10 s)", |p| p.tow.start_time;
-    "tow.duration", "s", 1e-6, 1e9, "duration of the quintic tow profile (system.md: 10 s)", |p| p.tow.duration;
-    "tow.distance", "m", -1e6, 1e6, "tow distance along tow.direction (system.md: 1 m)", |p| p.tow.distance;
+    "tow.duration", "s", 1e-6, 1e9, "time after tow.t_start at which the sustained tow has moved tow.distance", |p| p.tow.duration;
+    "tow.distance", "m", -1e6, 1e6, "distance the sustained tow moves along tow.direction by tow.t_start + tow.duration", |p| p.tow.distance;
+    "tow.ramp", "s", 1e-6, 1e9, "rise time of the tow acceleration from 0 to its held value (smoothstep)", |p| p.tow.ramp;
     "tow.direction[1]", "1", -1.0, 1.0, "tow direction, x_I (normalised when used)", |p| p.tow.direction.x;
     "tow.direction[2]", "1", -1.0, 1.0, "tow direction, y_I", |p| p.tow.direction.y;
     "tow.direction[3]", "1", -1.0, 1.0, "tow direction, z_I", |p| p.tow.direction.z;

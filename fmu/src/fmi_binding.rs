@@ -265,8 +265,6 @@ pub static REAL_PARAMETERS: &[RealParameter] = &[
     real!("rod.r_tip_closed", "m", 0.0, INF, false, "radius of the rod tips at full closure", scalar plant.rods.r_tip_closed),
     real!("rod.t_close", "s", 0.0, INF, false, "closing duration t_close of the rods' quintic profile", scalar plant.rods.t_close),
     real!("sequence.t_tow_start", "s", 0.0, INF, true, "start of the tow phase (phase = 1 from then on)", scalar plant.sequence.t_tow_start),
-    real!("sequence.tow_duration", "s", 0.0, INF, true, "duration of the tow reference manoeuvre", scalar plant.sequence.tow_duration),
-    real!("sequence.tow_distance", "m", -INF, INF, true, "displacement of the spacecraft reference along +y during the tow", scalar plant.sequence.tow_distance),
     real!("net.thread_diameter", "m", 0.0, INF, false, "thread diameter d of the net", scalar plant.net.thread_diameter),
     real!("net.mesh_spacing", "m", 0.0, INF, false, "spacing s between the threads of the net", scalar plant.net.mesh_spacing),
     real!("net.youngs_modulus", "Pa", 0.0, INF, false, "Young's modulus E of the thread (Kevlar 49: 124 GPa)", scalar plant.net.youngs_modulus),
@@ -290,10 +288,9 @@ pub static REAL_PARAMETERS: &[RealParameter] = &[
     real!("target.r0", "m", -INF, INF, false, "initial position of the target centre, inertial", array plant.target.r0),
     real!("target.v0", "m/s", -INF, INF, false, "initial target velocity, inertial (escape scenario: 0, -0.005, 0)", array plant.target.v0),
     real!("target.w0", "rad/s", -INF, INF, false, "initial target body rates (spin scenario: 0, 2 deg/s, 0)", array plant.target.w0),
-    real!("winch.stiffness", "N/m", 0.0, INF, false, "axial stiffness of the winch closing line", scalar plant.winch.stiffness),
-    real!("winch.damping", "N.s/m", 0.0, INF, false, "axial damping of the winch closing line", scalar plant.winch.damping),
-    real!("winch.speed", "m/s", 0.0, INF, false, "winch reel-in speed (rate of shortening of the line's rest length)", scalar plant.winch.speed),
-    real!("winch.min_rest_length", "m", 0.0, INF, false, "shortest rest length the winches reach", scalar plant.winch.min_rest_length),
+    real!("winch.hold_tension", "N", 1e-9, INF, false, "tension each torque-controlled winch holds on its cord once reeled in", scalar plant.winch.hold_tension),
+    real!("winch.t_start", "s", 0.0, INF, false, "time the winches start reeling in their cords", scalar plant.winch.t_start),
+    real!("winch.ramp", "s", 1e-9, INF, false, "rise time of the cord tension from 0 to winch.hold_tension (smoothstep)", scalar plant.winch.ramp),
     real!("torque_est.gain_error", "", -1.0, INF, false, "relative gain error g of contact.torque_est per body axis (> -1; 0.1 reads 10 % high)", array plant.torque_estimate.gain_error),
     real!("torque_est.bias", "N.m", -INF, INF, false, "bias b of contact.torque_est per body axis", array plant.torque_estimate.bias),
     real!("torque_est.noise_std", "N.m", 0.0, INF, false, "standard deviation of the white noise on contact.torque_est per body axis (one draw per internal step)", array plant.torque_estimate.noise_std),
@@ -338,7 +335,7 @@ pub static INTEGER_PARAMETERS: &[IntegerParameter] = &[
         min: 1,
         max: 200,
         tunable: false,
-        description: "net elements around each module (between two rods): 3 for 2 m, 6 for 1 m elements",
+        description: "net elements around each module (between two rods): 6 for 1 m elements (the default, the coarsest converged mesh), 3 for 2 m",
         get: |s| saturate(s.plant.net.n_around),
         set: |s, v| {
             s.plant.net.n_around = count(v)?;
@@ -350,7 +347,7 @@ pub static INTEGER_PARAMETERS: &[IntegerParameter] = &[
         min: 1,
         max: 400,
         tunable: false,
-        description: "net elements along each module (hinge to mouth): 6 for 2 m, 12 for 1 m elements",
+        description: "net elements along each module (hinge to mouth): 12 for 1 m elements (the default), 6 for 2 m",
         get: |s| saturate(s.plant.net.n_along),
         set: |s, v| {
             s.plant.net.n_along = count(v)?;
@@ -510,9 +507,14 @@ pub static REAL_OUTPUTS: &[RealOutput] = &[
     RealOutput { name: "momentum.linear", len: 3, unit: "N.s", description: "total linear momentum of spacecraft, target and net, inertial: changes only by the integral of force[]", value: |_, d, i| d.linear[i] },
     RealOutput { name: "momentum.angular", len: 3, unit: "N.m.s", description: "total angular momentum of spacecraft, target and net about the inertial origin, inertial", value: |_, d, i| d.angular[i] },
     RealOutput { name: "rods.angle", len: 1, unit: "rad", description: "rod fold angle theta(t) (0 open, theta_close at full closure)", value: |p, _, _| p.params.rods.rod_angle(p.time()).value },
-    RealOutput { name: "winch.tension", len: 1, unit: "N", description: "tension of the winch closing line (0 when winch.enabled is false)", value: |p, _, _| p.outputs().winch_tension },
+    RealOutput { name: "winch.tension", len: 1, unit: "N", description: "tension of the winch cords (0 before winch.t_start and when winch.enabled is false)", value: |p, _, _| p.outputs().winch_tension },
     RealOutput { name: "solver.last_residual", len: 1, unit: "N.s", description: "Newton residual norm at the end of the last internal step", value: |p, _, _| p.stats().last_residual },
     RealOutput { name: "contact.face_force", len: 1, unit: "N", description: "normal force of the spacecraft's front face (the root-ring plane) on the target, 0 when apart", value: |p, _, _| p.outputs().face_force },
+    RealOutput { name: "target.depth", len: 1, unit: "m", description: "depth of the target's centre below the root ring plane, along the pocket axis -y_B", value: |p, _, _| p.pocket_position().depth },
+    RealOutput { name: "target.radial", len: 1, unit: "m", description: "distance of the target's centre from the pocket axis", value: |p, _, _| p.pocket_position().radial },
+    RealOutput { name: "target.v_rel", len: 3, unit: "m/s", description: "target velocity minus spacecraft velocity, spacecraft body frame", value: |p, _, i| p.pocket_position().velocity[i] },
+    RealOutput { name: "contact.force_peak", len: 1, unit: "N", description: "largest magnitude of the net's force on the target over the internal steps of the last communication step", value: |p, _, _| p.interval_peaks().contact_force },
+    RealOutput { name: "contact.face_force_peak", len: 1, unit: "N", description: "largest normal force of the spacecraft's front face on the target over the internal steps of the last communication step", value: |p, _, _| p.interval_peaks().face_force },
 ];
 
 /// An Integer output.
@@ -699,7 +701,7 @@ fn build_description() -> ModelDescription {
         "winch.enabled",
         vr::WINCH_ENABLED,
         d.plant.winch.enabled,
-        "whether the winch closing line along the mouth edge exists (off: the rods alone close the mouth)",
+        "whether the winch cords exist: two per module from the root ring to the mouth, each held at winch.hold_tension (off: the rods alone close the mouth)",
     ));
     b = b.variable(ScalarVariable::string_parameter(
         "vtk_dir",

@@ -131,13 +131,27 @@ def position_error(r: np.ndarray, r_ref: np.ndarray | None = None) -> np.ndarray
     return r - ref
 
 
-def quintic_profile(t: np.ndarray, t_start: float, duration: float, distance: float) -> np.ndarray:
-    """The tow reference of system.md: distance * s(tau), s = 10 tau^3 - 15 tau^4 + 6 tau^5,
-    tau = clip((t - t_start) / duration, 0, 1) (zero rate and acceleration at both ends), m."""
+def sustained_tow_profile(t: np.ndarray, t_start: float, duration: float, distance: float, ramp: float) -> np.ndarray:
+    """The sustained tow reference (the controller's guidance), m: from t_start the
+    acceleration rises from 0 to a0 over ``ramp`` s along the smoothstep 3 x^2 - 2 x^3, then
+    holds a0, with a0 chosen so the reference has moved ``distance`` at t_start + duration.
+    Displacement a0 ramp^2 (x^4/4 - x^5/10) for x = tau / ramp < 1, else
+    a0 (0.15 ramp^2 + ramp d / 2 + d^2 / 2) with d = tau - ramp; tau = t - t_start >= 0."""
     if not (duration > 0 and math.isfinite(duration)):
         raise ValueError(f"duration: must be a positive number of s, got {duration}")
-    tau = np.clip((np.asarray(t, dtype=float) - t_start) / duration, 0.0, 1.0)
-    return distance * tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+    if not (ramp > 0 and math.isfinite(ramp)):
+        raise ValueError(f"ramp: must be a positive number of s, got {ramp}")
+
+    def unit(tau: np.ndarray) -> np.ndarray:
+        tau = np.maximum(tau, 0.0)
+        x = np.minimum(tau / ramp, 1.0)
+        d = np.maximum(tau - ramp, 0.0)
+        rising = ramp**2 * (x**4 / 4.0 - x**5 / 10.0)
+        held = 0.15 * ramp**2 + ramp * d / 2.0 + d**2 / 2.0
+        return np.where(tau < ramp, rising, held)
+
+    a0 = distance / float(unit(np.array(duration)))
+    return a0 * unit(np.asarray(t, dtype=float) - t_start)
 
 
 # -- metrics on an error signal ------------------------------------------------------------

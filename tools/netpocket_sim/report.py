@@ -42,14 +42,15 @@ class Windows:
 
 @dataclass(frozen=True)
 class TowReference:
-    """The spacecraft's position reference the controller follows (system.md, Towing; the
-    controller's guidance): r_ref(t) = r0 + d n s(tau), tau = (t - t_start) / duration
-    clamped to [0, 1], s the quintic 10 tau^3 - 15 tau^4 + 6 tau^5, n = direction / |direction|.
+    """The spacecraft's position reference the controller follows (its guidance): the
+    sustained tow r_ref(t) = r0 + n s(t), s = :func:`metrics.sustained_tow_profile`,
+    n = direction / |direction|.
 
     Attributes:
         t_start: start of the tow, s.
-        duration: tow duration, s (> 0).
+        duration: time after t_start at which the reference has moved ``distance``, s (> 0).
         distance: d, m.
+        ramp: rise time of the tow acceleration, s (> 0).
         direction: n before normalisation (inertial), non-zero.
         origin: r0, the reference before the tow, m (inertial).
     """
@@ -57,6 +58,7 @@ class TowReference:
     t_start: float = 10.0
     duration: float = 10.0
     distance: float = 1.0
+    ramp: float = 2.0
     direction: tuple[float, float, float] = (0.0, 1.0, 0.0)
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
@@ -69,12 +71,14 @@ class TowReference:
             raise ValueError(f"tow.r0: must be a finite 3-vector, got {self.origin}")
         if not (np.isfinite(self.duration) and self.duration > 0):
             raise ValueError(f"tow.duration: must be a positive number of s, got {self.duration}")
+        if not (np.isfinite(self.ramp) and self.ramp > 0):
+            raise ValueError(f"tow.ramp: must be a positive number of s, got {self.ramp}")
 
     def __call__(self, t: np.ndarray) -> np.ndarray:
         """r_ref(t), (N, 3) m."""
         n = np.asarray(self.direction, dtype=float)
         n = n / np.linalg.norm(n)
-        s = m.quintic_profile(t, self.t_start, self.duration, self.distance)
+        s = m.sustained_tow_profile(t, self.t_start, self.duration, self.distance, self.ramp)
         return np.asarray(self.origin, dtype=float)[None, :] + s[:, None] * n[None, :]
 
 
@@ -91,9 +95,9 @@ def tow_reference_for(controller: FmuInterface, parameters: Mapping[str, Scalar]
     """The tow reference the controller follows, if it declares one.
 
     A controller that declares no parameter whose name starts with ``tow`` holds the origin:
-    None. Otherwise ``tow.t_start``, ``tow.duration``, ``tow.distance``,
+    None. Otherwise ``tow.t_start``, ``tow.duration``, ``tow.distance``, ``tow.ramp``,
     ``tow.direction[1..3]`` and ``tow.r0[1..3]`` (set in ``parameters``, else the FMU's start
-    values, else system.md's 10 s, 10 s, 1 m, +y, origin) are used.
+    values, else 10 s, 10 s, 1 m, 2 s, +y, origin) are used.
     """
     names = [n for n in controller.parameters if n.startswith("tow")]
     if not names:
@@ -102,6 +106,7 @@ def tow_reference_for(controller: FmuInterface, parameters: Mapping[str, Scalar]
         t_start=_parameter(controller, parameters, "tow.t_start", 10.0),
         duration=_parameter(controller, parameters, "tow.duration", 10.0),
         distance=_parameter(controller, parameters, "tow.distance", 1.0),
+        ramp=_parameter(controller, parameters, "tow.ramp", 2.0),
         direction=tuple(_parameter(controller, parameters, f"tow.direction[{i}]", d) for i, d in zip((1, 2, 3), (0.0, 1.0, 0.0))),
         origin=tuple(_parameter(controller, parameters, f"tow.r0[{i}]", 0.0) for i in (1, 2, 3)),
     )

@@ -103,9 +103,10 @@ impl Default for SpacecraftParams {
 /// The net as an equivalent plate (net-physics.md, section 2) and its mesh (section 3).
 #[derive(Debug, Clone, PartialEq)]
 pub struct NetParams {
-    /// Elements around each module (between two rods), >= 1: 3 for 2 m, 6 for 1 m elements.
+    /// Elements around each module (between two rods), >= 1: 6 (1 m elements, the default: the
+    /// coarsest mesh whose capture agrees with the 0.5 m one, docs/convergence_escape.md), 3 for 2 m.
     pub n_around: usize,
-    /// Elements along each module (hinge to mouth), >= 1: 6 for 2 m, 12 for 1 m elements.
+    /// Elements along each module (hinge to mouth), >= 1: 12 (1 m elements, the default), 6 for 2 m.
     pub n_along: usize,
     /// Thread diameter d (m), 1e-3.
     pub thread_diameter: f64,
@@ -138,8 +139,8 @@ pub struct NetParams {
 impl Default for NetParams {
     fn default() -> Self {
         Self {
-            n_around: 3,
-            n_along: 6,
+            n_around: 6,
+            n_along: 12,
             thread_diameter: 1e-3,
             mesh_spacing: 0.05,
             youngs_modulus: 124e9,

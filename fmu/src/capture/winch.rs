@@ -1,49 +1,58 @@
-//! The winch closing line: an optional tension-only line threaded along the mouth edge of the
-//! net, whose rest length the winches shorten at a set rate (system.md: "winches keep the net
-//! taut"; seed paper, Figure 4).
+//! The winch cords: lines that run along the net's modules from the root ring to the mouth,
+//! each reeled in by a torque-controlled winch (seed paper, section 3: "the rope net is kept in
+//! a tensioned state through the contraction of the winches at the ends").
 //!
-//! The line runs through the mouth-edge nodes `r_0 .. r_{m-1}` (a closed loop around the mouth)
-//! and slides freely through them, so one tension `T` acts all along it. Length
-//! `L = sum_k |r_{k+1} - r_k|`, rest length `L0(t) = max(L0_start - speed t, L0_min)`,
-//! tension `T = max(0, k (L - L0) + c dL/dt)` when `L > L0`, else 0 (a line cannot push).
-//! With `u_k` the unit vector of segment k (from node k to k+1) and `g_k = dL/dr_k = u_{k-1} - u_k`,
-//! the force on node k is `F_k = -T g_k` (the gradient of `V = k (L - L0)^2 / 2` for c = 0) and
-//! `dL/dt = sum_k g_k . v_k`.
+//! A torque-controlled winch reels in whatever slack appears and pays out nothing, so its cord
+//! pulls with the commanded tension `T(t)` whatever the rods and the target do: the closure is
+//! force-limited (what the target can feel through a cord is bounded by `T`), unlike a
+//! kinematically shortened line, whose tension follows the stretch it imposes.
+//! `T(t) = T_hold s((t - t_start) / ramp)`, `s` the smoothstep `3 x² - 2 x³` clamped to
+//! [0, 1], so the tension rises without a jerk.
 //!
-//! Off by default in the plant (see [`WinchParams::enabled`]): the rods alone bring the mouth to
-//! `r_tip_closed`, and the line's tangent `k g g^T` couples every mouth-edge DOF with every other
-//! one (a dense block outside the net's element sparsity pattern).
+//! A cord slides freely through the nodes `r_0 .. r_{m-1}` of its path (an open path: its ends
+//! are anchored at the root ring and at the winch on the mouth), so one tension acts all along
+//! it. Its length is `L = sum_k l_k`, each segment's `l_k = sqrt(|e_k|² + ε²)` with
+//! `e_k = r_{k+1} - r_k` and the softening `ε` = [`SEGMENT_SOFTENING`]; with
+//! `w_k = e_k / l_k` and `g_k = dL/dr_k = w_{k-1} - w_k` (one term at either end), the force on
+//! node k is `F_k = -T g_k`, the gradient of the winch's potential `V = T L`. Its stiffness is
+//! the geometric one, `dF/dr = -T d²L/dr²`, which couples only neighbouring nodes.
+//!
+//! Why the softening: a cord's end node lies in slack cloth (the closed mouth's edge is folded
+//! many times over), so nothing stops the tension pulling it onto its neighbour. With the
+//! plain length `|e_k|` the force keeps its full magnitude `T` down to `|e_k| = 0` and flips
+//! direction there: a jump that no Newton iteration can resolve (measured: the spin scenario
+//! on the 1 m mesh stalled at a residual of 1e-3 N s on the mouth-edge nodes of the cords at
+//! 9.3 s, at every step down to 3e-5 s). Softened, the force fades to zero over `|e_k| < ε`,
+//! and is within 0.13 % of `T` for segments of 1 m (20 ε) or more.
 
 use nalgebra::{Matrix3, Vector3};
 
 use super::params::ParamError;
 
+/// Softening length ε of the cord's segments (m): the net's mesh spacing (5 cm), below which a
+/// cord between two nodes is not a straight line anyway.
+pub const SEGMENT_SOFTENING: f64 = 0.05;
+
 /// Parameters of the closing line.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WinchParams {
-    /// Whether the line exists. Default false: the rods close the mouth kinematically; a line that
-    /// keeps a 46 m mouth taut while it shortens by metres per second adds a dense tangent block
-    /// and stiff, tension-only dynamics for no gain in the escape and spin scenarios.
+    /// Whether the line exists.
     pub enabled: bool,
-    /// Axial stiffness k of the line (N/m), >= 0.
-    pub stiffness: f64,
-    /// Axial damping c of the line (N s/m), >= 0.
-    pub damping: f64,
-    /// Winch reel-in speed (m/s), >= 0.
-    pub speed: f64,
-    /// Shortest rest length the winches reach (m), >= 0.
-    pub min_rest_length: f64,
+    /// Tension the winches hold once reeled in, T_hold (N), > 0.
+    pub hold_tension: f64,
+    /// When the winches start reeling in, t_start (s), >= 0.
+    pub t_start: f64,
+    /// Rise time of the tension from 0 to T_hold (s), > 0.
+    pub ramp: f64,
 }
 
 impl Default for WinchParams {
     fn default() -> Self {
-        // 4.3 m/s takes the 46.2 m open mouth perimeter to the 3.67 m closed one in about 10 s.
         Self {
-            enabled: false,
-            stiffness: 2.0e3,
-            damping: 50.0,
-            speed: 4.3,
-            min_rest_length: 3.674,
+            enabled: true,
+            hold_tension: 20.0,
+            t_start: 5.0,
+            ramp: 3.0,
         }
     }
 }
@@ -51,126 +60,103 @@ impl Default for WinchParams {
 impl WinchParams {
     /// Checks the parameters; the error names the variable.
     pub fn validate(&self) -> Result<(), ParamError> {
-        ParamError::non_negative("winch.stiffness", self.stiffness)?;
-        ParamError::non_negative("winch.damping", self.damping)?;
-        ParamError::non_negative("winch.speed", self.speed)?;
-        ParamError::non_negative("winch.min_rest_length", self.min_rest_length)
+        ParamError::positive("winch.hold_tension", self.hold_tension)?;
+        ParamError::non_negative("winch.t_start", self.t_start)?;
+        ParamError::positive("winch.ramp", self.ramp)
+    }
+
+    /// The commanded tension T(t) (N).
+    pub fn tension_at(&self, t: f64) -> f64 {
+        let x = ((t - self.t_start) / self.ramp).clamp(0.0, 1.0);
+        self.hold_tension * x * x * (3.0 - 2.0 * x)
     }
 }
 
-/// The closing line between the mouth-edge nodes (local indices 0..m, in order around the mouth).
+/// A winch cord through net nodes (local indices 0..m in path order, an open path).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClosingLine {
-    /// The line parameters.
+    /// The cord parameters.
     pub params: WinchParams,
-    /// Rest length at t = 0 (m): the line's initial length, so it starts just taut.
-    pub rest_length_start: f64,
 }
 
 /// Forces of the line at one instant.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LineForces {
-    /// Current length L (m).
+    /// Current (softened) length L (m).
     pub length: f64,
-    /// Rest length L0 (m).
-    pub rest_length: f64,
     /// Tension T (N), >= 0.
     pub tension: f64,
-    /// Force on each mouth-edge node (N), same order as the positions.
+    /// Force on each node of the path (N), same order as the positions.
     pub forces: Vec<Vector3<f64>>,
 }
 
-/// Unit vectors and lengths of the segments of the closed loop through `r`.
+/// Directions `w_k = e_k / l_k` and softened lengths `l_k = sqrt(|e_k|² + ε²)` of the segments
+/// of the path through `r` (segment k from node k to node k + 1).
 fn segments(r: &[Vector3<f64>]) -> Vec<(Vector3<f64>, f64)> {
-    let m = r.len();
-    (0..m)
-        .map(|k| {
-            let e = r[(k + 1) % m] - r[k];
-            let l = e.norm();
-            (if l > 0.0 { e / l } else { Vector3::zeros() }, l)
+    r.windows(2)
+        .map(|w| {
+            let e = w[1] - w[0];
+            let l = (e.norm_squared() + SEGMENT_SOFTENING * SEGMENT_SOFTENING).sqrt();
+            (e / l, l)
         })
         .collect()
 }
 
 impl ClosingLine {
-    /// A line that is just taut through the initial mouth-edge positions `r0` (m).
-    pub fn new(params: WinchParams, r0: &[Vector3<f64>]) -> Self {
-        let length = segments(r0).iter().map(|s| s.1).sum();
-        Self {
-            params,
-            rest_length_start: length,
-        }
+    /// A cord with the given parameters.
+    pub fn new(params: WinchParams) -> Self {
+        Self { params }
     }
 
-    /// Rest length L0(t) = max(L0_start - speed t, L0_min) (m); never lengthens past the start.
-    pub fn rest_length(&self, t: f64) -> f64 {
-        let p = &self.params;
-        (self.rest_length_start - p.speed * t.max(0.0))
-            .max(p.min_rest_length.min(self.rest_length_start))
+    /// Length gradient `g_k = dL/dr_k = w_{k-1} - w_k` for each of the `m` nodes (the end
+    /// nodes have one segment only).
+    fn gradient(seg: &[(Vector3<f64>, f64)], m: usize) -> Vec<Vector3<f64>> {
+        (0..m)
+            .map(|k| {
+                let before = if k > 0 {
+                    seg[k - 1].0
+                } else {
+                    Vector3::zeros()
+                };
+                let after = seg.get(k).map_or(Vector3::zeros(), |s| s.0);
+                before - after
+            })
+            .collect()
     }
 
-    /// Length dL/dr_k gradient `g_k = u_{k-1} - u_k` for every node.
-    fn gradient(seg: &[(Vector3<f64>, f64)]) -> Vec<Vector3<f64>> {
-        let m = seg.len();
-        (0..m).map(|k| seg[(k + m - 1) % m].0 - seg[k].0).collect()
-    }
-
-    /// Line force on each node at time `t` (s) for positions `r` (m) and velocities `v` (m/s).
-    pub fn forces(&self, t: f64, r: &[Vector3<f64>], v: &[Vector3<f64>]) -> LineForces {
+    /// Cord force on each node at time `t` (s) for node positions `r` (m).
+    pub fn forces(&self, t: f64, r: &[Vector3<f64>]) -> LineForces {
         let seg = segments(r);
-        let g = Self::gradient(&seg);
+        let g = Self::gradient(&seg, r.len());
         let length: f64 = seg.iter().map(|s| s.1).sum();
-        let rest_length = self.rest_length(t);
-        let rate: f64 = g.iter().zip(v).map(|(g, v)| g.dot(v)).sum();
-        let tension = if length > rest_length {
-            (self.params.stiffness * (length - rest_length) + self.params.damping * rate).max(0.0)
-        } else {
-            0.0
-        };
+        let tension = self.params.tension_at(t);
         LineForces {
             length,
-            rest_length,
             tension,
             forces: g.iter().map(|g| -tension * g).collect(),
         }
     }
 
-    /// Jacobians of the line forces: calls `add(j, k, dF_j/dr_k, dF_j/dv_k)` for every pair of
-    /// nodes the line couples. Stiffness `dF_j/dr_k = -k g_j g_k^T - T dg_j/dr_k` (the damping
-    /// term's dependence of dL/dt on the geometry is left out: a Newton approximation of order c v);
-    /// damping `dF_j/dv_k = -c g_j g_k^T`. Nothing is added while the line is slack.
-    pub fn jacobians(
+    /// Stiffness of the cord forces: calls `add(a, b, dF_a/dr_b)` for every pair of nodes the
+    /// cord couples, `-T d²L/dr_a dr_b`: per segment of direction `w` and softened length `l`,
+    /// blocks `∓ T (I - w wᵀ) / l` (the tension itself does not depend on the geometry).
+    pub fn stiffness(
         &self,
         t: f64,
         r: &[Vector3<f64>],
-        v: &[Vector3<f64>],
-        mut add: impl FnMut(usize, usize, Matrix3<f64>, Matrix3<f64>),
+        mut add: impl FnMut(usize, usize, Matrix3<f64>),
     ) {
-        let m = r.len();
-        let state = self.forces(t, r, v);
-        if state.tension <= 0.0 {
+        let tension = self.params.tension_at(t);
+        if tension <= 0.0 {
             return;
         }
-        let seg = segments(r);
-        let g = Self::gradient(&seg);
-        let (k, c, tension) = (self.params.stiffness, self.params.damping, state.tension);
-        for j in 0..m {
-            for i in 0..m {
-                let outer = g[j] * g[i].transpose();
-                add(j, i, -k * outer, -c * outer);
-            }
-        }
-        // Second derivative of each segment length: blocks +-P/l, P = I - u u^T.
-        for (a, (u, l)) in seg.iter().enumerate() {
-            if *l <= 0.0 {
-                continue;
-            }
-            let b = (a + 1) % m;
+        for (a, (u, l)) in segments(r).iter().enumerate() {
+            let b = a + 1;
             let p = (Matrix3::identity() - u * u.transpose()) * (tension / l);
-            add(a, a, -p, Matrix3::zeros());
-            add(b, b, -p, Matrix3::zeros());
-            add(a, b, p, Matrix3::zeros());
-            add(b, a, p, Matrix3::zeros());
+            add(a, a, -p);
+            add(b, b, -p);
+            add(a, b, p);
+            add(b, a, p);
         }
     }
 }
@@ -179,61 +165,91 @@ impl ClosingLine {
 mod tests {
     use super::*;
 
-    fn ring(m: usize, radius: f64) -> Vec<Vector3<f64>> {
+    /// A bent, twisted open path of `m` nodes, every segment different.
+    fn path(m: usize) -> Vec<Vector3<f64>> {
         (0..m)
             .map(|k| {
-                let a = 2.0 * std::f64::consts::PI * k as f64 / m as f64;
-                // A slightly irregular loop so every segment differs.
+                let a = 1.5 * std::f64::consts::PI * k as f64 / m as f64;
                 Vector3::new(
-                    radius * a.cos(),
-                    0.1 * (3.0 * a).sin(),
-                    (radius + 0.2 * a.sin()) * a.sin(),
+                    2.0 * a.cos(),
+                    0.1 * (3.0 * a).sin() + 0.3 * a,
+                    (2.0 + 0.2 * a.sin()) * a.sin(),
                 )
             })
             .collect()
     }
 
-    fn line(c: f64) -> ClosingLine {
-        let p = WinchParams {
+    fn cord() -> ClosingLine {
+        ClosingLine::new(WinchParams {
             enabled: true,
-            stiffness: 1e3,
-            damping: c,
-            speed: 0.5,
-            min_rest_length: 1.0,
-        };
-        ClosingLine::new(p, &ring(12, 2.0))
+            hold_tension: 30.0,
+            t_start: 1.0,
+            ramp: 2.0,
+        })
     }
 
     #[test]
-    fn tension_is_hooke_law_and_forces_balance() {
-        let l = line(0.0);
-        let r = ring(12, 2.0);
-        let v = vec![Vector3::zeros(); 12];
-        let f = l.forces(1.0, &r, &v);
-        assert!((f.rest_length - (l.rest_length_start - 0.5)).abs() < 1e-12);
-        assert!((f.tension - 1e3 * 0.5).abs() < 1e-9, "{}", f.tension);
-        // An internal force: zero resultant and zero moment.
+    fn tension_rises_along_the_smoothstep() {
+        let p = cord().params;
+        assert_eq!(p.tension_at(0.5), 0.0);
+        assert_eq!(p.tension_at(1.0), 0.0);
+        assert!((p.tension_at(2.0) - 15.0).abs() < 1e-12);
+        assert_eq!(p.tension_at(3.0), 30.0);
+        assert_eq!(p.tension_at(1e6), 30.0);
+        // Zero rate at both ends: the tension rises without a jerk.
+        let h = 1e-6;
+        assert!((p.tension_at(1.0 + h) - p.tension_at(1.0)) / h < 1e-3);
+        assert!((p.tension_at(3.0) - p.tension_at(3.0 - h)) / h < 1e-3);
+    }
+
+    #[test]
+    fn forces_pull_the_path_straight_and_its_ends_together() {
+        let r = path(12);
+        let f = cord().forces(5.0, &r);
+        assert_eq!(f.tension, 30.0);
+        // The internal nodes' forces plus the anchors' balance: zero resultant and moment.
         let sum: Vector3<f64> = f.forces.iter().sum();
         let moment: Vector3<f64> = r.iter().zip(&f.forces).map(|(r, f)| r.cross(f)).sum();
         assert!(sum.norm() < 1e-9 && moment.norm() < 1e-9);
-        // It pulls the loop inwards: the force does negative work on a uniform expansion.
-        let work: f64 = r.iter().zip(&f.forces).map(|(r, f)| r.dot(f)).sum();
-        assert!(work < 0.0);
-        // Slack before the winches start, and the rest length stops at its minimum.
-        assert_eq!(l.forces(0.0, &ring(12, 1.9), &v).tension, 0.0);
-        assert!((l.rest_length(1e6) - 1.0).abs() < 1e-15);
+        // Each anchor is pulled along its segment with the tension, T |e| / sqrt(|e|² + ε²).
+        let e0 = r[1] - r[0];
+        let soft = (e0.norm_squared() + SEGMENT_SOFTENING.powi(2)).sqrt();
+        assert!((f.forces[0] - 30.0 * e0 / soft).norm() < 1e-12);
+        // A straight path of 1 m segments feels no force but at its ends: T / sqrt(1 + ε²).
+        let straight: Vec<Vector3<f64>> =
+            (0..5).map(|k| Vector3::new(k as f64, 0.0, 0.0)).collect();
+        let f = cord().forces(5.0, &straight);
+        let end = 30.0 / (1.0 + SEGMENT_SOFTENING.powi(2)).sqrt();
+        assert!((end - 30.0).abs() < 0.04); // 0.12 % below T at 20 ε
+        assert!((f.length - 4.0 * (1.0 + SEGMENT_SOFTENING.powi(2)).sqrt()).abs() < 1e-14);
+        assert!((f.forces[0] - Vector3::new(end, 0.0, 0.0)).norm() < 1e-12);
+        assert!((f.forces[4] + Vector3::new(end, 0.0, 0.0)).norm() < 1e-12);
+        assert!(f.forces[1..4].iter().all(|f| f.norm() < 1e-12));
     }
 
     #[test]
-    fn force_is_minus_the_energy_gradient() {
-        let l = line(0.0);
-        let r = ring(12, 2.0);
-        let v = vec![Vector3::zeros(); 12];
-        let energy = |r: &[Vector3<f64>]| {
-            let f = l.forces(1.0, r, &v);
-            0.5 * 1e3 * (f.length - f.rest_length).max(0.0).powi(2)
+    fn an_end_pulled_onto_its_neighbour_feels_a_force_that_fades_continuously() {
+        // The end node of a two-node cord passes through its neighbour along x: the force on
+        // it is T x / sqrt(x² + ε²), continuous through x = 0 (no jump from -T to +T).
+        let force_at = |x: f64| {
+            let r = [Vector3::new(x, 0.0, 0.0), Vector3::zeros()];
+            cord().forces(5.0, &r).forces[0].x
         };
-        let f = l.forces(1.0, &r, &v).forces;
+        assert_eq!(force_at(0.0), 0.0);
+        for x in [1e-9, 1e-6, 1e-3] {
+            assert!((force_at(x) + force_at(-x)).abs() < 1e-12);
+            assert!(force_at(-x).abs() <= 30.0 * x / SEGMENT_SOFTENING);
+        }
+        let x = 22.0 * SEGMENT_SOFTENING;
+        assert!((force_at(-x) - 30.0).abs() < 30.0 * 1.1e-3);
+    }
+
+    #[test]
+    fn force_is_minus_the_gradient_of_tension_times_length() {
+        let c = cord();
+        let r = path(12);
+        let energy = |r: &[Vector3<f64>]| 30.0 * c.forces(5.0, r).length;
+        let f = c.forces(5.0, &r).forces;
         let h = 1e-6;
         for k in [0, 5, 11] {
             for d in 0..3 {
@@ -252,19 +268,12 @@ mod tests {
     }
 
     #[test]
-    fn jacobians_match_finite_differences() {
-        let l = line(20.0);
-        let r = ring(12, 2.0);
-        let v: Vec<Vector3<f64>> = (0..12)
-            .map(|k| Vector3::new(0.01 * k as f64, -0.02, 0.005))
-            .collect();
-        // Freeze the damping-rate geometry coupling the Jacobian leaves out: use v = 0 for dF/dr.
-        let v0 = vec![Vector3::zeros(); 12];
+    fn stiffness_matches_finite_differences() {
+        let c = cord();
+        let r = path(12);
         let m = r.len();
         let mut kmat = vec![vec![Matrix3::zeros(); m]; m];
-        let mut cmat = vec![vec![Matrix3::zeros(); m]; m];
-        l.jacobians(1.0, &r, &v0, |j, i, dk, _| kmat[j][i] += dk);
-        l.jacobians(1.0, &r, &v, |j, i, _, dc| cmat[j][i] += dc);
+        c.stiffness(5.0, &r, |j, i, dk| kmat[j][i] += dk);
         let h = 1e-6;
         for i in [0, 4, 11] {
             for d in 0..3 {
@@ -272,29 +281,31 @@ mod tests {
                 let mut rm = r.clone();
                 rp[i][d] += h;
                 rm[i][d] -= h;
-                let fp = l.forces(1.0, &rp, &v0).forces;
-                let fm = l.forces(1.0, &rm, &v0).forces;
-                let mut vp = v.clone();
-                let mut vm = v.clone();
-                vp[i][d] += h;
-                vm[i][d] -= h;
-                let gp = l.forces(1.0, &r, &vp).forces;
-                let gm = l.forces(1.0, &r, &vm).forces;
+                let fp = c.forces(5.0, &rp).forces;
+                let fm = c.forces(5.0, &rm).forces;
                 for j in 0..m {
-                    let fd_k = (fp[j] - fm[j]) / (2.0 * h);
-                    let fd_c = (gp[j] - gm[j]) / (2.0 * h);
-                    let an_k = kmat[j][i].column(d).into_owned();
-                    let an_c = cmat[j][i].column(d).into_owned();
-                    assert!(
-                        (fd_k - an_k).norm() < 1e-4 * (1.0 + fd_k.norm()),
-                        "K {j},{i},{d}"
-                    );
-                    assert!(
-                        (fd_c - an_c).norm() < 1e-4 * (1.0 + fd_c.norm()),
-                        "C {j},{i},{d}"
-                    );
+                    let fd = (fp[j] - fm[j]) / (2.0 * h);
+                    let an = kmat[j][i].column(d).into_owned();
+                    assert!((fd - an).norm() < 1e-4 * (1.0 + fd.norm()), "K {j},{i},{d}");
                 }
             }
         }
+        // Before the winches start there is nothing to add.
+        let mut n = 0;
+        c.stiffness(0.0, &r, |_, _, _| n += 1);
+        assert_eq!(n, 0);
+    }
+
+    #[test]
+    fn bad_parameters_are_named() {
+        let mut p = cord().params;
+        p.hold_tension = 0.0;
+        assert_eq!(p.validate().unwrap_err().variable, "winch.hold_tension");
+        p.hold_tension = 10.0;
+        p.ramp = f64::NAN;
+        assert_eq!(p.validate().unwrap_err().variable, "winch.ramp");
+        p.ramp = 1.0;
+        p.t_start = -1.0;
+        assert_eq!(p.validate().unwrap_err().variable, "winch.t_start");
     }
 }

@@ -131,6 +131,27 @@ pub struct StepOutputs {
     pub face_force: f64,
 }
 
+/// Largest forces over the internal steps since the last [`Plant::step_to`] began: what a
+/// communication-point sample of [`StepOutputs`] misses between two samples.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct IntervalPeaks {
+    /// Largest magnitude of the net's force on the target (N).
+    pub contact_force: f64,
+    /// Largest normal force of the spacecraft's front face on the target (N).
+    pub face_force: f64,
+}
+
+/// Where the target is in the pocket: the spacecraft body frame, whose -y axis is the pocket's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PocketPosition {
+    /// Depth of the target's centre below the root ring plane along the pocket axis (m).
+    pub depth: f64,
+    /// Distance of the target's centre from the pocket axis (m).
+    pub radial: f64,
+    /// Target velocity minus spacecraft velocity, in the spacecraft body frame (m/s).
+    pub velocity: Vector3<f64>,
+}
+
 /// Solver statistics.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SolverStats {
@@ -186,11 +207,12 @@ pub struct Plant {
     target_mass: MassProperties,
     contact: ContactModel,
     root_face: RootFace,
-    winch: Option<(Vec<usize>, ClosingLine)>,
+    winch: Vec<(Vec<usize>, ClosingLine)>,
     state: PlantState,
     estimator: TorqueEstimator,
     vtk: Option<VtkWriter>,
     outputs: StepOutputs,
+    peaks: IntervalPeaks,
     stats: SolverStats,
     symbolic: SymbolicCache,
     /// The `(row, col)` of every value the element loop assembles, in its order (fixed by the
@@ -444,17 +466,12 @@ impl Plant {
         let contact = ContactModel::new(&p.contact, &t.shape, &mesh)
             .map_err(|e| param_err("contact.stiffness", e))?;
         let winch = if p.winch.enabled {
-            let mouth = mesh
-                .node_set("mouth")
-                .map_err(|e| param_err("winch.enabled", e))?
-                .to_vec();
-            let r0: Vec<Vector3<f64>> = mouth
-                .iter()
-                .map(|&k| Vector3::new(x[9 * k], x[9 * k + 1], x[9 * k + 2]))
-                .collect();
-            Some((mouth, ClosingLine::new(p.winch.clone(), &r0)))
+            module_cords(n.n_around, n.n_along)
+                .into_iter()
+                .map(|path| (path, ClosingLine::new(p.winch.clone())))
+                .collect()
         } else {
-            None
+            Vec::new()
         };
         let vtk = if p.vtk.dir.is_empty() {
             None
@@ -490,6 +507,7 @@ impl Plant {
             estimator,
             vtk,
             outputs: StepOutputs::default(),
+            peaks: IntervalPeaks::default(),
             stats: SolverStats::default(),
             symbolic: SymbolicCache::default(),
             element_pattern: Arc::new(Vec::new()),
@@ -530,6 +548,23 @@ impl Plant {
     /// Solver statistics.
     pub fn stats(&self) -> &SolverStats {
         &self.stats
+    }
+
+    /// Largest forces over the internal steps of the last [`Self::step_to`].
+    pub fn interval_peaks(&self) -> IntervalPeaks {
+        self.peaks
+    }
+
+    /// The target's place in the pocket now: `p = R_scᵀ (r_t - r_sc)` in the spacecraft body
+    /// frame, depth `-p_y - y_root`, radial offset `sqrt(p_x² + p_z²)`.
+    pub fn pocket_position(&self) -> PocketPosition {
+        let s = &self.state;
+        let p = s.sc.q.inverse() * (s.target.r - s.sc.r);
+        PocketPosition {
+            depth: -p.y - self.params.rods.y_root,
+            radial: (p.x * p.x + p.z * p.z).sqrt(),
+            velocity: s.sc.q.inverse() * (s.target.v - s.sc.v),
+        }
     }
 
     /// Phase of the sequence now.
@@ -636,6 +671,7 @@ impl Plant {
             )));
         }
         let h_max = self.params.solver.step;
+        self.peaks = IntervalPeaks::default();
         while t_end - self.state.t > 1e-12 * t_end.abs().max(1.0) {
             let remaining = t_end - self.state.t;
             let mut h = if remaining <= h_max * (1.0 + 1e-6) {
@@ -696,6 +732,8 @@ impl Plant {
             end.t = t;
         }
         self.state = end;
+        self.peaks.contact_force = self.peaks.contact_force.max(outputs.contact.force.norm());
+        self.peaks.face_force = self.peaks.face_force.max(outputs.face_force);
         self.outputs = outputs;
         self.stats.steps += 1;
         self.stats.newton_iterations += iterations;
@@ -1438,19 +1476,15 @@ impl Plant {
             }
         }
 
-        // Winch line on the mouth edge.
-        if let Some((nodes, line)) = &self.winch {
+        // Winch cords along the modules, each at its commanded tension.
+        for (nodes, line) in &self.winch {
             let r: Vec<Vector3<f64>> = nodes
                 .iter()
                 .map(|&k| Vector3::new(xt[9 * k], xt[9 * k + 1], xt[9 * k + 2]))
                 .collect();
-            let v: Vec<Vector3<f64>> = nodes
-                .iter()
-                .map(|&k| Vector3::new(vt[9 * k], vt[9 * k + 1], vt[9 * k + 2]))
-                .collect();
             let tt = s0.t + th * h;
-            let lf = line.forces(tt, &r, &v);
-            outputs.winch_tension = lf.tension;
+            let lf = line.forces(tt, &r);
+            outputs.winch_tension = outputs.winch_tension.max(lf.tension);
             for (j, &k) in nodes.iter().enumerate() {
                 for c in 0..3 {
                     r_net[9 * k + c] -= h * lf.forces[j][c];
@@ -1458,8 +1492,8 @@ impl Plant {
                 scale = scale.max(h * lf.forces[j].norm());
             }
             if let (Some(trip), Some(maps)) = (jac.as_deref_mut(), maps.as_ref()) {
-                line.jacobians(tt, &r, &v, |j, i, dk, dc| {
-                    let blk = -h * (dk * (h * th * th) + dc * th);
+                line.stiffness(tt, &r, |j, i, dk| {
+                    let blk = -h * (dk * (h * th * th));
                     push_block(trip, &maps[3 * nodes[j]], &maps[3 * nodes[i]], &blk);
                 });
             }
@@ -1578,6 +1612,8 @@ impl Plant {
         w.f64(o.winch_tension);
         w.f64(o.face_force);
         o.contact.write_state(w);
+        w.f64(self.peaks.contact_force);
+        w.f64(self.peaks.face_force);
         // The origin of the reused Newton matrix (rebuilt on restore, bit for bit).
         w.u64(self.jacobian.is_some() as u64);
         if let Some(j) = &self.jacobian {
@@ -1634,6 +1670,10 @@ impl Plant {
             face_force: r.f64("outputs")?,
             contact: ContactSummary::read_state(&mut r)?,
         };
+        let peaks = IntervalPeaks {
+            contact_force: r.f64("interval peaks")?,
+            face_force: r.f64("interval peaks")?,
+        };
         let jacobian = if r.u64("newton matrix flag")? != 0 {
             let origin_state = read_dynamic(&mut r, dofs, points)?;
             let h = r.f64("newton matrix step")?;
@@ -1670,9 +1710,29 @@ impl Plant {
         self.vtk = vtk;
         self.stats = stats;
         self.outputs = outputs;
+        self.peaks = peaks;
         self.jacobian = jacobian;
         Ok(())
     }
+}
+
+/// The winch cords: per module, two node paths from the root ring to the mouth along the
+/// threads at a third and two thirds of the module's width.
+fn module_cords(n_around: usize, n_along: usize) -> Vec<Vec<usize>> {
+    let ring = 8 * n_around;
+    let mut cols: Vec<usize> = [1.0 / 3.0, 2.0 / 3.0]
+        .iter()
+        .map(|f| ((f * n_around as f64).round() as usize).clamp(1, n_around.max(2) - 1))
+        .collect();
+    cols.dedup();
+    let mut out = Vec::new();
+    for m in 0..8 {
+        for &c in &cols {
+            let i = m * n_around + c;
+            out.push((0..=n_along).map(|j| i + ring * j).collect());
+        }
+    }
+    out
 }
 
 fn write_dynamic(s: &PlantState, w: &mut StateWriter) {
@@ -1723,8 +1783,8 @@ struct AttemptWork {
     factorisations: u64,
 }
 
-/// Version of the byte layout of [`Plant::write_state`] (3: the rejected attempts' counts).
-pub const STATE_VERSION: u64 = 3;
+/// Version of the byte layout of [`Plant::write_state`] (4: the interval peaks after the outputs).
+pub const STATE_VERSION: u64 = 4;
 
 /// The index and magnitude of the entry of `v` largest in magnitude (the first of equals;
 /// `(0, 0)` for an empty or all-zero `v`), for the solver's trace.
