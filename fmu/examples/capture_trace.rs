@@ -10,8 +10,9 @@
 //! `tx`, `ty`, `tvx`, `tvy`, `twy` (target start position m, velocity m/s, spin rad/s),
 //! `rtip` (m), `e` (restitution), `mu` (friction), `vs` (stick speed, m/s), `h` (internal
 //! step, s), `anderson`, `samples`, `vtk=DIR` (ParaView frames every 0.5 s), `nodes=1`
-//! (print the net node nearest to the target; `node=K` a given one) and `fdcheck=1` (compare
-//! the Newton matrix with central differences of the residual at the end).
+//! (print the net node nearest to the target; `node=K` a given one), `trace=1` (every Newton
+//! iteration to stderr) and `fdcheck=1` (compare the Newton matrix with central differences of
+//! the residual at the end).
 use netpocket::capture::params::{NetParams, PlantParams};
 use netpocket::plant::Plant;
 
@@ -51,6 +52,7 @@ fn main() {
     p.contact.friction = get("mu", p.contact.friction);
     p.solver.anderson_depth = get("anderson", p.solver.anderson_depth as f64) as usize;
     p.contact.samples_per_edge = get("samples", p.contact.samples_per_edge as f64) as usize;
+    p.solver.trace = get("trace", 0.0) > 0.5;
     if let Some(dir) = std::env::args().find_map(|a| a.strip_prefix("vtk=").map(String::from)) {
         p.vtk.dir = dir;
         p.vtk.interval = 0.5;

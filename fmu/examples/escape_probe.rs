@@ -56,6 +56,7 @@ fn main() {
     set(&mut p.solver.newton_tol, "NT");
     set(&mut p.solver.newton_dx_tol, "DXT");
     set(&mut p.solver.step, "H");
+    p.solver.trace = std::env::var_os("NETPOCKET_TRACE").is_some();
     if let Some(v) = env("TH") {
         p.solver.threads = v as usize;
     }

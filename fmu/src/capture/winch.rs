@@ -2,10 +2,11 @@
 //! each reeled in by a torque-controlled winch (seed paper, section 3: "the rope net is kept in
 //! a tensioned state through the contraction of the winches at the ends").
 //!
-//! A torque-controlled winch reels in whatever slack appears and pays out nothing, so its cord
-//! pulls with the commanded tension `T(t)` whatever the rods and the target do: the closure is
-//! force-limited (what the target can feel through a cord is bounded by `T`), unlike a
-//! kinematically shortened line, whose tension follows the stretch it imposes.
+//! A torque-controlled winch holds its cord at the commanded tension `T(t)` whatever the rods
+//! and the target do: it reels in any slack that appears and pays line out when the net is
+//! pulled harder than `T`. The closure is force-limited (what the target can feel through a
+//! cord is bounded by `T`), unlike a kinematically shortened line, whose tension follows the
+//! stretch it imposes.
 //! `T(t) = T_hold s((t - t_start) / ramp)`, `s` the smoothstep `3 x² - 2 x³` clamped to
 //! [0, 1], so the tension rises without a jerk.
 //!

@@ -1017,7 +1017,7 @@ impl Plant {
         let mut last = (f64::INFINITY, f64::INFINITY);
         // Iterates of the current matrix, for Anderson's mixing (cleared at each new matrix).
         let mut mixing = Anderson::new(self.params.solver.anderson_depth);
-        let trace = std::env::var_os("NETPOCKET_TRACE").is_some();
+        let trace = self.params.solver.trace;
         for iter in 0..self.params.solver.max_newton_iter {
             work.iterations = iter as u64 + 1;
             let clock = std::time::Instant::now();
