@@ -28,7 +28,7 @@ CONTROLLER = DIST / "AttitudeController.fmu"
 def pytest_configure(config) -> None:
     config.addinivalue_line(
         "markers",
-        "long: runs for minutes (the 20 s escape scenario); tools/test runs these in the "
+        "long: runs for minutes (the 20 s escape and spin captures); tools/test runs these in the "
         "background beside clippy, rustdoc and cargo's tests (`-m long`, then `-m 'not long'`)",
     )
 

@@ -51,10 +51,26 @@ def test_bad_scenarios_are_named():
         load_scenario("nope")
     with pytest.raises(ValueError, match="stop_time must be a positive"):
         parse_scenario({"stop_time": -1}, "x")
-    with pytest.raises(ValueError, match="plant.a: value 'b' is not a number"):
-        parse_scenario({"plant": {"a": "b"}}, "x")
+    with pytest.raises(ValueError, match="plant.a: value None is not a number, a boolean or a string"):
+        parse_scenario({"plant": {"a": None}}, "x")
     with pytest.raises(ValueError, match="unknown keys"):
         parse_scenario({"plnt": {}}, "x")
+
+
+def test_a_string_parameter_reaches_the_plant_and_a_string_for_a_number_is_named(fmus, tmp_path):
+    """A scenario file may set the plant's String parameter vtk_dir: the run writes its
+    ParaView series there (frames at 0, 0.1 and 0.2 s for vtk_interval 0.1). A string given for
+    a Real is refused before any run, naming the variable."""
+    plant = FmuInterface.read(fmus[0])
+    with pytest.raises(ValueError, match="target.mass: value 'heavy' is not a valid Real"):
+        plant.check_settable({"target.mass": "heavy"})
+    vtk = tmp_path / "vtk"
+    scenario = tmp_path / "quick_vtk.toml"
+    text = (ROOT / "tools" / "scenarios" / "quick.toml").read_text()
+    scenario.write_text(text.replace("[plant]\n", f'[plant]\n"vtk_dir" = "{vtk}"\n"vtk_interval" = 0.1\n', 1))
+    _capture(fmus, tmp_path / "out", "--scenario", str(scenario), "--stop-time", "0.2")
+    pvd = (vtk / "capture.pvd").read_text()
+    assert pvd.count("<DataSet") == 3 * 3, pvd  # three parts per frame, three frames
 
 
 def test_resolve_applies_only_declared_names_and_warns_once(fmus):

@@ -163,6 +163,8 @@ class Component:
                     fmu.setReal(vrs, vals)
                 elif kind == "Integer":
                     fmu.setInteger(vrs, vals)
+                elif kind == "String":
+                    fmu.setString(vrs, vals)
                 else:
                     fmu.setBoolean(vrs, vals)
         except FMICallException as exc:
@@ -179,6 +181,8 @@ class Component:
                     vals = fmu.getReal(vrs)
                 elif kind == "Integer":
                     vals = fmu.getInteger(vrs)
+                elif kind == "String":
+                    vals = [x.decode() if isinstance(x, bytes) else x for x in fmu.getString(vrs)]
                 else:
                     vals = [bool(x) for x in fmu.getBoolean(vrs)]
                 out.update(zip(ns, vals))

@@ -16,12 +16,12 @@ from typing import Iterable, Mapping, Sequence, Union
 
 from fmpy import read_model_description
 
-Scalar = Union[float, int, bool]
+Scalar = Union[float, int, bool, str]
 """A value of a Real, Integer or Boolean FMI variable."""
 
 _INDEX = re.compile(r"^(?P<base>.+)\[(?P<index>\d+)\]$")
 
-SUPPORTED_TYPES = ("Real", "Integer", "Boolean", "Enumeration")
+SUPPORTED_TYPES = ("Real", "Integer", "Boolean", "Enumeration", "String")
 
 
 @dataclass(frozen=True)
@@ -189,6 +189,8 @@ class FmuInterface:
             if v.type not in SUPPORTED_TYPES:
                 raise ValueError(f"{name}: type {v.type} is not supported by this master")
             x = convert(v, value)
+            if isinstance(x, str):
+                continue  # a String has no range
             if isinstance(x, float) and not math.isfinite(x):
                 raise ValueError(f"{name}: value {value!r} is not finite")
             if v.min is not None and float(x) < float(v.min):
@@ -227,6 +229,10 @@ def convert(variable: Variable, value: object) -> Scalar:
                     return False
                 raise ValueError("not a boolean literal")
             return bool(value)
+        if variable.type == "String":
+            if not isinstance(value, str):
+                raise ValueError("not a string")
+            return value
     except (TypeError, ValueError) as exc:
         raise ValueError(
             f"{variable.name}: value {value!r} is not a valid {variable.type} ({exc})"
@@ -245,7 +251,7 @@ def group_by_type(
     for name in names:
         v = interface.variables[name]
         kind = "Integer" if v.type == "Enumeration" else v.type
-        if kind not in ("Real", "Integer", "Boolean"):
+        if kind not in ("Real", "Integer", "Boolean", "String"):
             continue
         ns, vrs = groups.setdefault(kind, ([], []))
         ns.append(name)

@@ -107,18 +107,19 @@ def expand_vectors(values: Mapping[str, Any], where: str) -> dict[str, Scalar]:
     """Expand ``{"x": [a, b, c]}`` into ``{"x[1]": a, "x[2]": b, "x[3]": c}``; check values.
 
     Raises:
-        ValueError: a value is not a finite number, a bool or a list of them (naming it).
+        ValueError: a value is not a finite number, a bool, a string or a list of them
+            (naming it).
     """
     out: dict[str, Scalar] = {}
 
     def check(name: str, v: Any) -> Scalar:
-        if isinstance(v, bool):
+        if isinstance(v, (bool, str)):
             return v
         if isinstance(v, (int, float)):
             if isinstance(v, float) and not math.isfinite(v):
                 raise ValueError(f"{where}.{name}: value {v} is not finite")
             return v
-        raise ValueError(f"{where}.{name}: value {v!r} is not a number or a boolean")
+        raise ValueError(f"{where}.{name}: value {v!r} is not a number, a boolean or a string")
 
     for name, v in values.items():
         if isinstance(v, (list, tuple)):
