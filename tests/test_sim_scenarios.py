@@ -100,8 +100,8 @@ def test_every_scenario_file_uses_only_variables_the_real_fmus_declare(fmus):
 
 def test_the_capture_scenarios_run_on_the_plants_default_mesh(fmus):
     """The paper's two scenarios leave the mesh to the plant, whose default is the 1 m mesh (6
-    elements around x 12 along a 5.78 m x 12 m module): the coarsest one whose capture agrees
-    with the 0.5 m mesh (docs/convergence_escape.md)."""
+    elements around x 12 along a 5.78 m x 12 m module): the coarsest one that captures
+    (docs/convergence_escape.md)."""
     plant = FmuInterface.read(fmus[0])
     for name in ("escape", "spin"):
         s = load_scenario(name)

@@ -335,7 +335,7 @@ pub static INTEGER_PARAMETERS: &[IntegerParameter] = &[
         min: 1,
         max: 200,
         tunable: false,
-        description: "net elements around each module (between two rods): 6 for 1 m elements (the default, the coarsest converged mesh), 3 for 2 m",
+        description: "net elements around each module (between two rods): 6 for 1 m elements (the default: the coarsest mesh that captures), 3 for 2 m",
         get: |s| saturate(s.plant.net.n_around),
         set: |s, v| {
             s.plant.net.n_around = count(v)?;

@@ -104,7 +104,7 @@ impl Default for SpacecraftParams {
 #[derive(Debug, Clone, PartialEq)]
 pub struct NetParams {
     /// Elements around each module (between two rods), >= 1: 6 (1 m elements, the default: the
-    /// coarsest mesh whose capture agrees with the 0.5 m one, docs/convergence_escape.md), 3 for 2 m.
+    /// coarsest mesh that captures, docs/convergence_escape.md), 3 for 2 m.
     pub n_around: usize,
     /// Elements along each module (hinge to mouth), >= 1: 12 (1 m elements, the default), 6 for 2 m.
     pub n_along: usize,
