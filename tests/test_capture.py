@@ -70,7 +70,16 @@ def test_the_held_target_stays_deep_in_the_pocket(capture):
     closer to its start depth than to either (the net holds it where it was caught; a target
     squeezed out or drifting to the face would cross half the way)."""
     name, run = capture
-    depth_all = run.result.column("target.depth")
+    col = run.result.column
+    # the plant's pocket outputs are the spacecraft-body-frame position of the target:
+    # p = R(q)^T (r_t - r_sc), depth = -p_y - y_root (1 m), radial = |(p_x, p_z)|
+    q = np.column_stack([col(f"sc.q[{i}]") for i in (1, 2, 3, 4)])
+    d = np.column_stack([col(f"target.r[{i}]") - col(f"sc.r[{i}]") for i in (1, 2, 3)])
+    q0, qv = q[:, :1], q[:, 1:]
+    p = d * (q0**2 - (qv * qv).sum(1, keepdims=True)) + 2 * qv * (qv * d).sum(1, keepdims=True) - 2 * q0 * np.cross(qv, d)
+    np.testing.assert_allclose(col("target.depth"), -p[:, 1] - 1.0, atol=1e-9)
+    np.testing.assert_allclose(col("target.radial"), np.hypot(p[:, 0], p[:, 2]), atol=1e-9)
+    depth_all = col("target.depth")
     depth = depth_all[run.result.column("phase") >= 1]
     start = float(depth_all[0])
     tip = run.metrics["pocket_depth_closed_m"]
