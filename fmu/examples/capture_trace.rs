@@ -57,7 +57,6 @@ fn main() {
         p.vtk.dir = dir;
         p.vtk.interval = 0.5;
     }
-    let y_root = p.rods.y_root;
     let mut plant = Plant::new(p).unwrap();
     let t_end = get("t_end", 20.0);
     let dt = get("dt", 0.05);
@@ -82,8 +81,7 @@ fn main() {
         let t = k as f64 * dt;
         if ((t / every).round() * every - t).abs() < 1e-9 {
             let s = plant.state();
-            let rel = s.sc.q.inverse() * (s.target.r - s.sc.r);
-            let dv = s.sc.q.inverse() * (s.target.v - s.sc.v);
+            let pocket = plant.pocket_position();
             let (mut dmin, mut kmin) = (f64::INFINITY, 0);
             for k in 0..s.x.len() / 9 {
                 let r = Vector3::new(s.x[9 * k], s.x[9 * k + 1], s.x[9 * k + 2]);
@@ -108,9 +106,9 @@ fn main() {
                 "{t:.2} {:.4} {:.4} {:.3} {:.3} {:.4} {:.1} {:.1} {} {:.1}",
                 s.sc.r.y,
                 s.target.r.y,
-                -rel.y - y_root,
-                (rel.x * rel.x + rel.z * rel.z).sqrt(),
-                dv.y,
+                pocket.depth,
+                pocket.radial,
+                pocket.velocity.y,
                 max_f,
                 max_face,
                 o.contact.points,

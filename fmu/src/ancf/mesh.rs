@@ -328,6 +328,23 @@ impl PocketGeometry {
                 (0..=nv).map(|j| id(k * nu, j)).collect(),
             );
         }
+        // The winch cords' paths (capture::winch): per module, the threads at one and two
+        // thirds of its width, root ring to mouth (one path when the module has fewer than
+        // three elements around; none with one).
+        let mut cord_columns: Vec<usize> = [1.0 / 3.0, 2.0 / 3.0]
+            .iter()
+            .map(|f| ((f * nu as f64).round() as usize).clamp(1, nu.max(2) - 1))
+            .collect();
+        cord_columns.dedup();
+        if nu > 1 {
+            for m in 0..8 {
+                for (c, &l) in cord_columns.iter().enumerate() {
+                    let i = m * nu + l;
+                    let path = (0..=nv).map(|j| id(i, j)).collect();
+                    sets.insert(format!("cord_{}", cord_columns.len() * m + c), path);
+                }
+            }
+        }
         sets.insert("root_ring".into(), (0..ring).map(|i| id(i, 0)).collect());
         sets.insert("mouth".into(), (0..ring).map(|i| id(i, nv)).collect());
         sets.insert("all".into(), (0..reference.len()).collect());
@@ -366,6 +383,27 @@ mod tests {
                     assert_eq!(&r[6..9], &[0.0, -1.0, 0.0]);
                 }
             }
+            // Two cords per module, root ring to mouth along one thread at a third and two
+            // thirds of the module's width.
+            for k in 0..16 {
+                let cord = m.node_set(&format!("cord_{k}")).unwrap();
+                assert_eq!(cord.len(), nv + 1);
+                let (m0, r0) = (k / 2, &m.reference[cord[0]]);
+                let (v0, v1) = (g.rod_angle(m0), g.rod_angle(m0 + 1));
+                let f = [1.0 / 3.0, 2.0 / 3.0][k % 2];
+                let t = (f * nu as f64).round() / nu as f64;
+                let x = g.circumradius() * (v0.cos() + t * (v1.cos() - v0.cos()));
+                assert!(
+                    (r0[0] - x).abs() < 1e-12 && (r0[1] + 1.0).abs() < 1e-12,
+                    "cord {k}"
+                );
+                for w in cord.windows(2) {
+                    let (a, b) = (&m.reference[w[0]], &m.reference[w[1]]);
+                    assert!((a[0] - b[0]).abs() < 1e-12 && (a[2] - b[2]).abs() < 1e-12);
+                    assert!((a[1] - b[1] - 12.0 / nv as f64).abs() < 1e-12);
+                }
+            }
+            assert!(m.node_set("cord_16").is_err());
             for &n in m.node_set("root_ring").unwrap() {
                 assert!((m.reference[n][1] + 1.0).abs() < 1e-12);
             }

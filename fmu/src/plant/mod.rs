@@ -466,9 +466,9 @@ impl Plant {
         let contact = ContactModel::new(&p.contact, &t.shape, &mesh)
             .map_err(|e| param_err("contact.stiffness", e))?;
         let winch = if p.winch.enabled {
-            module_cords(n.n_around, n.n_along)
-                .into_iter()
-                .map(|path| (path, ClosingLine::new(p.winch.clone())))
+            (0..)
+                .map_while(|k| mesh.node_set(&format!("cord_{k}")).ok())
+                .map(|path| (path.to_vec(), ClosingLine::new(p.winch.clone())))
                 .collect()
         } else {
             Vec::new()
@@ -1714,25 +1714,6 @@ impl Plant {
         self.jacobian = jacobian;
         Ok(())
     }
-}
-
-/// The winch cords: per module, two node paths from the root ring to the mouth along the
-/// threads at a third and two thirds of the module's width.
-fn module_cords(n_around: usize, n_along: usize) -> Vec<Vec<usize>> {
-    let ring = 8 * n_around;
-    let mut cols: Vec<usize> = [1.0 / 3.0, 2.0 / 3.0]
-        .iter()
-        .map(|f| ((f * n_around as f64).round() as usize).clamp(1, n_around.max(2) - 1))
-        .collect();
-    cols.dedup();
-    let mut out = Vec::new();
-    for m in 0..8 {
-        for &c in &cols {
-            let i = m * n_around + c;
-            out.push((0..=n_along).map(|j| i + ring * j).collect());
-        }
-    }
-    out
 }
 
 fn write_dynamic(s: &PlantState, w: &mut StateWriter) {
