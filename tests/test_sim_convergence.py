@@ -179,3 +179,12 @@ def test_the_command_writes_the_table_and_the_figure(monkeypatch, tmp_path, caps
     assert (out / "img" / "convergence_quick.png").stat().st_size > 5000
     assert "wrote" in capsys.readouterr().out
     assert main(["convergence", "--mesh", "0", "--fmu-dir", str(fmu_dir)]) == 2
+    # --keep-data: each mesh's recorded signals as CSV, the same values as recorded
+    kept = tmp_path / "kept"
+    argv = ["convergence", "--scenario", "quick", "--mesh", "2", "1", "--fmu-dir", str(fmu_dir), "--out", str(out)]
+    assert main(argv + ["--keep-data", str(kept)]) == 0
+    table = np.genfromtxt(kept / "quick_1m.csv", delimiter=",", names=True)
+    n = cv.mesh_for(1.0).n_around
+    assert table.dtype.names == ("time", "contactforce_peak", "targetdepth")
+    assert np.array_equal(table["contactforce_peak"], 10.0 * n * (np.arange(201) * 0.1 > 3))
+    assert sorted(p.name for p in kept.iterdir()) == ["quick_1m.csv", "quick_2m.csv"]

@@ -261,6 +261,27 @@ def test_the_closure_force_decays_below_10_percent_of_its_peak_in_the_last_secon
     assert out["closure_force_decayed"] is True and "closure_first_contact_s" not in out
 
 
+def test_the_capture_collision_decay_time_is_the_start_of_the_first_half_second_below_10_percent():
+    # the clean capture: 400 exp(-(t - 4) / 0.5) N falls below 40 N after 0.5 ln 10 = 1.151 s;
+    # the 10 ms samples hold the peak of their interval, so the span starts at the last sample
+    # at or above 40 N, 5.15 s
+    out = oc.outcome_metrics(record(**captured_columns()))
+    assert out["collision_peak_s"] == pytest.approx(4.0)
+    assert out["collision_decay_s"] == pytest.approx(1.15, abs=1e-9)
+    # bounces: 0.4 s gaps do not count, the first 0.5 s gap does (from 6.0 s)
+    base = captured_columns()
+    force = np.where(T < 10.0 - 1e-9, 0.0, 40.0)
+    force[(T > 3.999) & (T < 4.001)] = 100.0
+    for t0 in (4.4, 5.0, 5.6):
+        force[(T > t0 - 1e-9) & (T < t0 + 0.2 - 1e-9)] = 50.0
+    out = oc.outcome_metrics(record(**{**base, "contact.force_peak": force}))
+    assert out["collision_peak_s"] == pytest.approx(4.0)
+    assert out["collision_decay_s"] == pytest.approx(5.79 - 4.0, abs=1e-9)
+    # a force that never falls below 10 % of the peak: no decay time
+    out = oc.outcome_metrics(record(**{**base, "contact.force_peak": np.maximum(base["contact.force_peak"], 41.0)}))
+    assert "collision_decay_s" not in out
+
+
 def test_a_run_that_ends_before_the_tow_has_no_verdict():
     cols = {k: v[:800] for k, v in captured_columns().items()}
     out = oc.outcome_metrics(record(n=800, **cols))

@@ -11,8 +11,9 @@
 //! `rtip` (m), `e` (restitution), `mu` (friction), `vs` (stick speed, m/s), `h` (internal
 //! step, s), `anderson`, `samples`, `vtk=DIR` (ParaView frames every 0.5 s), `nodes=1`
 //! (print the net node nearest to the target; `node=K` a given one), `trace=1` (every Newton
-//! iteration to stderr) and `fdcheck=1` (compare the Newton matrix with central differences of
-//! the residual at the end).
+//! iteration to stderr), `rows=R1,R2,..` (the net node, coordinate and node sets of each
+//! Newton row, printed at the start) and `fdcheck=1` (compare the Newton matrix with central
+//! differences of the residual at the end).
 use netpocket::capture::params::{NetParams, PlantParams};
 use netpocket::plant::Plant;
 
@@ -58,6 +59,9 @@ fn main() {
         p.vtk.interval = 0.5;
     }
     let mut plant = Plant::new(p).unwrap();
+    if let Some(rows) = std::env::args().find_map(|a| a.strip_prefix("rows=").map(String::from)) {
+        describe_rows(&plant, &rows);
+    }
     let t_end = get("t_end", 20.0);
     let dt = get("dt", 0.05);
     let every = get("print", 0.25);
@@ -129,6 +133,35 @@ fn main() {
         st.factorisations,
         st.retries
     );
+}
+
+/// Prints the net node, its coordinate (r, r_x, r_y) and component, its reference position and
+/// its node sets for each Newton row of the comma-separated list `rows` (rows past the net's
+/// are the spacecraft's and the target's velocities).
+fn describe_rows(plant: &Plant, rows: &str) {
+    let mesh = plant.mesh();
+    for row in rows
+        .split(',')
+        .filter_map(|r| r.trim().parse::<usize>().ok())
+    {
+        let slot = plant.free_slot(row / 3);
+        if slot == usize::MAX {
+            println!("row {row}: a rigid body's velocity row");
+            continue;
+        }
+        let (node, coord) = (slot / 3, ["r", "r_x", "r_y"][slot % 3]);
+        let sets: Vec<&str> = mesh
+            .node_sets
+            .iter()
+            .filter(|(_, v)| v.contains(&node))
+            .map(|(k, _)| k.as_str())
+            .collect();
+        println!(
+            "row {row}: node {node} {coord}[{}] at {:?} in {sets:?}",
+            row % 3,
+            &mesh.reference[node][..3]
+        );
+    }
 }
 
 /// Compares the assembled Newton matrix with central differences of the residual at Newton's

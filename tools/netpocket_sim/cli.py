@@ -193,11 +193,16 @@ def _cmd_convergence(a: argparse.Namespace) -> int:
     def write(runs) -> None:
         written[:] = write_convergence(a.out, scenario.name, scenario.description, runs, command)
 
+    def keep(mesh, data) -> None:
+        if a.keep_data:
+            Path(a.keep_data).mkdir(parents=True, exist_ok=True)
+            write_data_csv(data, Path(a.keep_data) / f"{scenario.name}_{mesh.size:g}m.csv")
+
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         runs = run_convergence(
             plant, ctl, scenario, a.mesh, stop_time=a.stop_time, step_size=a.step_size,
-            scheme=a.scheme, wall_limit=a.wall_limit, after_each=write,
+            scheme=a.scheme, wall_limit=a.wall_limit, after_each=write, keep_data=keep,
         )
     for message in sorted({str(w.message) for w in caught}):
         print(f"warning: {message}", file=sys.stderr)
@@ -255,6 +260,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--scheme", default="gauss-seidel", choices=["gauss-seidel", "jacobi"])
     p.add_argument("--wall-limit", type=float, default=None, help="s of wall time per run")
+    p.add_argument(
+        "--keep-data", default=None, metavar="DIR",
+        help="also write each mesh's recorded signals to DIR/<scenario>_<h>m.csv",
+    )
     p.set_defaults(func=_cmd_convergence)
     p = sub.add_parser("scenarios", help="list the built-in scenarios")
     p.set_defaults(func=_cmd_scenarios)

@@ -351,12 +351,15 @@ def run_convergence(
     wall_limit: float | None = None,
     progress: Callable[[str], None] = print,
     after_each: Callable[[list[MeshRun]], None] | None = None,
+    keep_data: Callable[[Mesh, np.ndarray], None] | None = None,
 ) -> list[MeshRun]:
     """Run ``scenario`` at every element size of ``sizes`` (coarse to fine, one after the
     other); a run that raises is recorded as ``failed`` and the study goes on.
 
     Args:
         after_each: called with the runs so far after each one (e.g. to write the table).
+        keep_data: called with each completed or stopped run's mesh and recorded signals (e.g.
+            to write them as CSV, so that the outcome can be recomputed without the run).
     """
     from .capture import run_capture
     from .interface import FmuInterface
@@ -382,6 +385,8 @@ def run_convergence(
             runs.append(MeshRun(mesh, "failed", wall, message=f"{type(exc).__name__}: {exc}"))
             progress(f"    failed after {wall:.1f} s: {type(exc).__name__}: {exc}")
         else:
+            if keep_data is not None:
+                keep_data(mesh, run.result.data)
             t, force, depth = _histories(run.result.data, pocket)
             runs.append(
                 MeshRun(mesh, run.result.status, run.wall_time, run.metrics, t, force, depth, run.result.message)

@@ -48,7 +48,13 @@ DECAY_WINDOW_S = 1.0
 """The closure's force has decayed if its peak over the last ``DECAY_WINDOW_S`` of the closure
 is below ``DECAY_FRACTION`` of the closure's peak (s)."""
 DECAY_FRACTION = 0.10
-"""See :data:`DECAY_WINDOW_S`."""
+"""See :data:`DECAY_WINDOW_S` and :data:`QUIET_SPAN_S`."""
+QUIET_SPAN_S = 0.5
+"""The capture collision has decayed once the force stays below ``DECAY_FRACTION`` of the
+closure's peak for this long (s): ``collision_decay_s`` is the time from the peak to the start
+of the first such span, wherever it falls (in the closure or in the tow). Half a second is
+longer than the gaps between the bounces of a net that keeps striking the target (0.3 s on the
+1 m mesh) and a twentieth of a phase."""
 
 VERDICTS = ("escaped", "struck", "lost", "captured")
 """The verdicts in their precedence: the first rule that holds names the run."""
@@ -59,6 +65,8 @@ LABELS: dict[str, str] = {
     "closure_force_peak_N": "closure: net-target force peak (N)",
     "closure_last_s_force_peak_N": "closure: force peak over its last second (N)",
     "closure_force_decayed": "closure: force decayed (last second < 10 % of peak)",
+    "collision_peak_s": "capture collision: time of the closure's peak force (s)",
+    "collision_decay_s": "capture collision: from its peak to 0.5 s below 10 % of it (s)",
     "tow_contact_fraction": "tow: fraction of samples with net contact",
     "tow_net_force_peak_N": "tow: net-target force peak (N)",
     "tow_face_force_peak_N": "tow: face-target force peak (N)",
@@ -340,6 +348,8 @@ def outcome_metrics(
             out["closure_last_s_force_peak_N"] = last
             if np.any(tow):
                 out["closure_force_decayed"] = bool(last < DECAY_FRACTION * peak) if peak > 0 else True
+            if peak > 0:
+                out.update(collision_decay(t, force, closure, peak))
 
     if face is not None:
         out["face_force_peak_N"] = float(np.max(face))
@@ -388,6 +398,34 @@ def outcome_metrics(
     if inside is not None and face is not None and fraction is not None and have_y:
         out["verdict"] = decide(inside, float(np.max(face)), fraction, ratio)
     return _ordered(out)
+
+
+def collision_decay(t: np.ndarray, force: np.ndarray, closure: np.ndarray, peak: float) -> dict[str, float]:
+    """The capture collision's decay (the seed paper, section 4.1: "the capture collision force
+    will rapidly decay to near 0 after the collision"): ``collision_peak_s``, the first sample
+    of the closure at its peak force ``peak`` (N), and ``collision_decay_s``, the time from it
+    to the start of the first span of at least :data:`QUIET_SPAN_S` with the force below
+    ``DECAY_FRACTION peak`` (absent if the run has no such span).
+
+    ``force[i]`` is the largest force over the interval (t[i-1], t[i]], so a span of samples
+    i0..i1 below the threshold is quiet from t[i0-1] to t[i1].
+    """
+    i_peak = int(np.flatnonzero(closure & (force == peak))[0])
+    out = {"collision_peak_s": float(t[i_peak])}
+    below = force < DECAY_FRACTION * peak
+    i = i_peak + 1
+    while i < t.size:
+        if not below[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < t.size and below[j + 1]:
+            j += 1
+        if t[j] - t[i - 1] >= QUIET_SPAN_S - 1e-9:
+            out["collision_decay_s"] = float(t[i - 1] - t[i_peak])
+            break
+        i = j + 1
+    return out
 
 
 def _ordered(values: dict[str, float | bool | str]) -> dict[str, float | bool | str]:
