@@ -19,18 +19,13 @@ from fmpy.fmi2 import (
     fmi2CallbackLoggerTYPE,
 )
 
+# The stand-in FMUs' fixtures (tests/standins.py), shared by every test module.
+from standins import stand_ins, standin_plant  # noqa: F401
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 DIST = ROOT / "dist"
 PLANT = DIST / "NetPocket.fmu"
 CONTROLLER = DIST / "AttitudeController.fmu"
-
-
-def pytest_configure(config) -> None:
-    config.addinivalue_line(
-        "markers",
-        "long: runs for minutes (the 20 s escape and spin captures); tools/test runs these in the "
-        "background beside clippy, rustdoc and cargo's tests (`-m long`, then `-m 'not long'`)",
-    )
 
 
 def _require(path: pathlib.Path) -> pathlib.Path:

@@ -15,17 +15,13 @@ from what the code produces."""
 from __future__ import annotations
 
 import math
-import pathlib
-import sys
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))
-
-from netpocket_sim.capture import run_capture  # noqa: E402
-from netpocket_sim.interface import FmuInterface  # noqa: E402
-from netpocket_sim.scenarios import load_scenario  # noqa: E402
+from netpocket_sim.capture import run_capture
+from netpocket_sim.interface import FmuInterface
+from netpocket_sim.scenarios import load_scenario
 
 PAPER_FORCE_BOUND_N = 100.0  # the paper: tow collision force below 100 N
 CONTACT_FRACTION = 0.5

@@ -9,7 +9,6 @@ The capture and tow themselves are judged in test_capture.py, at the default mes
 from __future__ import annotations
 
 import math
-import pathlib
 import re
 
 import numpy as np

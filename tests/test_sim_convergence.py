@@ -4,14 +4,10 @@ tolerance, the table and figure it writes, and the command's sequencing with a s
 
 from __future__ import annotations
 
-import pathlib
-import sys
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
-
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))
 
 from netpocket_sim import convergence as cv
 from netpocket_sim.scenarios import Scenario

@@ -5,20 +5,15 @@ compiler exists."""
 
 from __future__ import annotations
 
-import pathlib
-import sys
 import zipfile
 
 import numpy as np
 import pytest
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import fmi2Discard
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))
-
-from fmpy.fmi1 import FMICallException  # noqa: E402
-from fmpy.fmi2 import fmi2Discard  # noqa: E402
-from netpocket_sim.master import MasterOptions, SimulationError, simulate  # noqa: E402
-from netpocket_sim.report import run_metrics  # noqa: E402
-from standins import stand_ins  # noqa: E402,F401 - the fixture
+from netpocket_sim.master import MasterOptions, SimulationError, simulate
+from netpocket_sim.report import run_metrics
 
 
 def test_discard_ends_the_run_at_the_last_successful_time(stand_ins):

@@ -12,18 +12,14 @@ The checks of the master's option and parameter errors run on the real FMUs."""
 from __future__ import annotations
 
 import math
-import re
 import pathlib
-import sys
+import re
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))
-
-from netpocket_sim.interface import FmuInterface  # noqa: E402
-from netpocket_sim.master import MasterOptions, SimulationError, communication_points, simulate  # noqa: E402
-from standins import standin_plant  # noqa: E402,F401 - the fixture
+from netpocket_sim.interface import FmuInterface
+from netpocket_sim.master import MasterOptions, SimulationError, communication_points, simulate
 
 PD_MODE = {"mode": 0}
 """The real controller's PD baseline (control.md): u = -(Kp q_v + Kd w)."""

@@ -4,15 +4,11 @@ real controller's declared tow and attitude parameters; no simulation)."""
 from __future__ import annotations
 
 import math
-import pathlib
-import sys
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))
-
-from netpocket_sim import metrics as m  # noqa: E402
+from netpocket_sim import metrics as m
 
 
 def axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:

@@ -7,12 +7,9 @@ from __future__ import annotations
 import json
 import math
 import pathlib
-import sys
 
 import numpy as np
 import pytest
-
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))
 
 from netpocket_sim import outcome as oc
 from netpocket_sim.interface import FmuInterface, Variable

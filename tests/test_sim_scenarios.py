@@ -1,5 +1,5 @@
 """Scenario files, their resolution against the REAL FMUs (every variable declared; warn once
-about undeclared ones), and ``python -m netpocket_sim capture --scenario escape`` end to end on
+about undeclared ones), and ``netpocket-sim capture --scenario escape`` end to end on
 the real plant and controller (the coarse 2 m net mesh the scenario chooses), with its metrics
 recomputed independently from the CSV it writes."""
 
@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 import pathlib
 import subprocess
 import sys
@@ -17,12 +16,9 @@ import warnings
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))
-
-from netpocket_sim.cli import main  # noqa: E402
-from netpocket_sim.interface import FmuInterface  # noqa: E402
-from netpocket_sim.metrics import sustained_tow_profile  # noqa: E402
-from netpocket_sim.scenarios import ScenarioWarning, list_scenarios, load_scenario, parse_scenario, resolve  # noqa: E402
+from netpocket_sim.interface import FmuInterface
+from netpocket_sim.metrics import sustained_tow_profile
+from netpocket_sim.scenarios import ScenarioWarning, list_scenarios, load_scenario, parse_scenario, resolve
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -131,13 +127,14 @@ def _table(md: str) -> dict[str, list[float]]:
 
 
 def _capture(fmus, out: pathlib.Path, *args: str) -> tuple[str, float]:
-    """Run ``python -m netpocket_sim capture`` as the README prints it; (stdout, wall s)."""
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "tools"))
+    """Run ``netpocket-sim capture`` (the command ``pip install -e .`` puts beside this Python) as
+    the README prints it; (stdout, wall s)."""
+    command = pathlib.Path(sys.executable).with_name("netpocket-sim")
+    assert command.is_file(), f"{command} is missing: pip install -e . (tools/test does)"
     t0 = time.perf_counter()
     proc = subprocess.run(
-        [sys.executable, "-m", "netpocket_sim", "capture", "--fmu-dir", str(pathlib.Path(fmus[0]).parent),
-         "--out", str(out), *args],
-        capture_output=True, text=True, env=env, timeout=600,
+        [str(command), "capture", "--fmu-dir", str(pathlib.Path(fmus[0]).parent), "--out", str(out), *args],
+        capture_output=True, text=True, timeout=600,
     )
     wall = time.perf_counter() - t0
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -196,7 +193,7 @@ def _recompute(ctl_fmu, scenario: str, out: pathlib.Path, rows: dict[str, list[f
 
 
 def test_capture_cli_escape_runs_on_the_real_fmus(fmus, tmp_path):
-    """``python -m netpocket_sim capture --scenario escape`` on the real FMUs, cut at 1 s
+    """``netpocket-sim capture --scenario escape`` on the real FMUs, cut at 1 s
     (the full 20 s escape does not fit the suite: see the report of the run), writes the CSV,
     the five figures and metrics.md; the metrics are recomputed from the CSV. Before any
     contact the symmetric pocket leaves the attitude at rest to roundoff."""

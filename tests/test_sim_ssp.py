@@ -10,21 +10,16 @@ from __future__ import annotations
 
 import math
 import pathlib
-import sys
-import warnings
 import zipfile
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))
-
-from netpocket_sim.interface import FmuInterface  # noqa: E402
-from netpocket_sim.master import MasterOptions, simulate  # noqa: E402
-from netpocket_sim.scenarios import load_scenario, resolve  # noqa: E402
-from netpocket_sim.ssp import read_ssp, run_ssp, run_with_fmpy, system_structure, write_ssp  # noqa: E402
-from netpocket_sim.wiring import system_wiring  # noqa: E402
-from standins import stand_ins, standin_plant  # noqa: E402,F401 - the fixtures
+from netpocket_sim.interface import FmuInterface
+from netpocket_sim.master import MasterOptions, simulate
+from netpocket_sim.scenarios import load_scenario, resolve
+from netpocket_sim.ssp import read_ssp, run_ssp, run_with_fmpy, system_structure, write_ssp
+from netpocket_sim.wiring import system_wiring
 
 THETA0 = math.radians(0.5)
 

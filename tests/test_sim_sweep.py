@@ -11,25 +11,12 @@ from __future__ import annotations
 import csv
 import math
 import pathlib
-import sys
 
 import pytest
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))
-
-from netpocket_sim.interface import FmuInterface  # noqa: E402
-from netpocket_sim.scenarios import Scenario, load_scenario  # noqa: E402
-from netpocket_sim.sweep import (  # noqa: E402
-    THREADS,
-    SweepDefinition,
-    _tasks,
-    grid,
-    load_sweep,
-    run_sweep,
-    runs_from_list,
-    write_csv,
-)
-from standins import standin_plant  # noqa: E402,F401 - the fixture
+from netpocket_sim.interface import FmuInterface
+from netpocket_sim.scenarios import Scenario, load_scenario
+from netpocket_sim.sweep import THREADS, SweepDefinition, _tasks, grid, load_sweep, run_sweep, runs_from_list, write_csv
 
 PD = Scenario(name="tilt", controller={"mode": 0})
 """The base of the tilt sweeps: the real controller's PD baseline."""

@@ -113,6 +113,11 @@ def test_render_writes_a_png_of_the_last_frame_by_default(series, tmp_path):
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
     two = tmp_path / "two.png"
     assert vtkplot.main([str(pvd), str(two), "--time", "0.09", "--time", "0.21"]) == 0
+    # the same through the command's sub-command
+    from netpocket_sim.cli import main
+
+    three = tmp_path / "three.png"
+    assert main(["vtkplot", str(pvd), str(three), "--time", "0.09"]) == 0 and three.stat().st_size > 5000
     assert two.stat().st_size > len(data) // 2
     assert vtkplot.load_frame(pvd, 0.09)[0] == pytest.approx(0.1)
 

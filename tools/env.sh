@@ -1,26 +1,27 @@
 # shellcheck shell=bash
 # Shared setup of the README's commands: the repository root and the project's Python
-# environment (.venv, created on first use from the pinned tools/requirements.txt and refreshed
-# when that file changes). Sourced, not run.
+# environment (.venv, created on first use from the pinned tools/requirements-test.txt, which
+# includes tools/requirements.txt, with netpocket_sim installed editable from pyproject.toml;
+# refreshed when any of the three changes). Sourced, not run.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 export ROOT
 VENV="$ROOT/.venv"
 PY="$VENV/bin/python"
-REQ="$ROOT/tools/requirements.txt"
+REQ="$ROOT/tools/requirements-test.txt"
 
 ensure_venv() {
     local stamp="$VENV/.requirements.sha256"
     local want
-    want="$(sha256sum "$REQ" | cut -d' ' -f1)"
+    want="$(cat "$REQ" "$ROOT/tools/requirements.txt" "$ROOT/pyproject.toml" | sha256sum | cut -d' ' -f1)"
     if [[ ! -x "$PY" ]] || [[ "$(cat "$stamp" 2>/dev/null)" != "$want" ]]; then
-        echo "== setting up the Python environment in .venv (from tools/requirements.txt)"
+        echo "== setting up the Python environment in .venv (tools/requirements-test.txt, pip install -e .)"
         python3 -m venv "$VENV"
         "$PY" -m pip install --quiet --disable-pip-version-check --upgrade pip
         "$PY" -m pip install --quiet --disable-pip-version-check -r "$REQ"
+        "$PY" -m pip install --quiet --disable-pip-version-check --no-deps -e "$ROOT"
         echo "$want" >"$stamp"
     fi
-    export PYTHONPATH="$ROOT/tools${PYTHONPATH:+:$PYTHONPATH}"
 }
 
 # Builds (cargo build --release) and packs both FMUs into dist/; extra arguments go to the packer

@@ -4,14 +4,14 @@ master, compute the metrics (the pipeline shared by the CLI and the sweeps)."""
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+
+import numpy as np
 
 from .interface import FmuInterface
 from .master import MasterOptions, SimulationResult, simulate
-import numpy as np
-
 from .outcome import pocket_geometry_for
 from .report import TowReference, Windows, attitude_reference_for, run_metrics, tow_reference_for
 from .scenarios import Resolved, Scenario, resolve
@@ -45,6 +45,7 @@ def run_capture(
     windows: Windows = Windows(),
     wall_limit: float | None = None,
     discard_state_dir: str | Path | None = None,
+    progress: Callable[[float, float, float], None] | None = None,
 ) -> CaptureRun:
     """Run ``scenario`` on the two FMUs and compute system.md's metrics: the attitude error
     from the plant's quaternion ``sc.q`` against the controller's q_d, the position error of
@@ -58,6 +59,7 @@ def run_capture(
         wall_limit: s of wall time after which the run stops (metrics of the part run).
         discard_state_dir: where a discarding FMU's serialized state goes (see
             :class:`~.master.MasterOptions`).
+        progress: the master's progress callback (:class:`~.master.MasterOptions`).
     """
     plant = FmuInterface.read(plant_fmu)
     controller = FmuInterface.read(controller_fmu)
@@ -72,6 +74,7 @@ def run_capture(
         scheme=scheme,
         wall_limit=wall_limit,
         discard_state_dir=discard_state_dir,
+        progress=progress,
     )
     started = time.perf_counter()
     result = simulate(plant_fmu, controller_fmu, options)

@@ -1,4 +1,5 @@
-"""Command line: ``python -m netpocket_sim {capture,sweep,ssp,scenarios} ...``.
+"""Command line: ``netpocket-sim {capture,sweep,ssp,convergence,vtkplot,scenarios} ...`` (the
+same as ``python -m netpocket_sim ...``).
 
 - ``capture --scenario escape --out out/``: run a scenario end to end; writes
   ``out/<scenario>.csv`` (every recorded output), ``out/<scenario>_*.png`` (figures),
@@ -15,6 +16,8 @@
   mesh the outcome and wall time, and each mesh's agreement with the next finer one) and
   ``docs/img/convergence_<scenario>.png`` (contact force and target depth of every mesh),
   both rewritten after each run.
+- ``vtkplot out/vtk/capture.pvd out/capture.png --time 9 --time 20``: frames of the plant's
+  ParaView series drawn with matplotlib (:mod:`.vtkplot`).
 - ``scenarios``: list the built-in scenarios.
 
 ``capture`` also writes ``out/metrics.json`` (the same metrics, the capture outcome and its
@@ -32,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from .component import SimulationError
+from .progress import TerminalProgress
 from .wiring import CONTROLLER, PLANT
 
 
@@ -71,18 +75,24 @@ def _cmd_capture(a: argparse.Namespace) -> int:
 
     plant, ctl = _fmus(a.fmu_dir)
     scenario = load_scenario(a.scenario)
+    progress = TerminalProgress.for_terminal(scenario.name)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        run = run_capture(
-            plant,
-            ctl,
-            scenario,
-            stop_time=a.stop_time,
-            step_size=a.step_size,
-            scheme=a.scheme,
-            wall_limit=a.wall_limit,
-            discard_state_dir=a.out,
-        )
+        try:
+            run = run_capture(
+                plant,
+                ctl,
+                scenario,
+                stop_time=a.stop_time,
+                step_size=a.step_size,
+                scheme=a.scheme,
+                wall_limit=a.wall_limit,
+                discard_state_dir=a.out,
+                progress=progress,
+            )
+        finally:
+            if progress is not None:
+                progress.close()
     for w in caught:
         print(f"warning: {w.message}", file=sys.stderr)
     for u in run.result.unwired:
@@ -183,7 +193,7 @@ def _cmd_convergence(a: argparse.Namespace) -> int:
         mesh_for(size)  # bad sizes fail before any run
     plant, ctl = _fmus(a.fmu_dir)
     scenario = load_scenario(a.scenario)
-    command = "python -m netpocket_sim convergence " + " ".join(
+    command = "netpocket-sim convergence " + " ".join(
         [f"--scenario {a.scenario}", "--mesh " + " ".join(f"{s:g}" for s in a.mesh)]
         + ([f"--stop-time {a.stop_time:g}"] if a.stop_time is not None else [])
         + ([f"--step-size {a.step_size:g}"] if a.step_size is not None else [])
@@ -203,6 +213,7 @@ def _cmd_convergence(a: argparse.Namespace) -> int:
         runs = run_convergence(
             plant, ctl, scenario, a.mesh, stop_time=a.stop_time, step_size=a.step_size,
             scheme=a.scheme, wall_limit=a.wall_limit, after_each=write, keep_data=keep,
+            run_progress=TerminalProgress.for_terminal,
         )
     for message in sorted({str(w.message) for w in caught}):
         print(f"warning: {message}", file=sys.stderr)
@@ -222,7 +233,7 @@ def _cmd_scenarios(a: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (one sub-command per job)."""
-    ap = argparse.ArgumentParser(prog="python -m netpocket_sim", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="netpocket-sim", description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="command", required=True)
 
     def common(p: argparse.ArgumentParser, out: str = "out") -> None:
@@ -265,6 +276,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="also write each mesh's recorded signals to DIR/<scenario>_<h>m.csv",
     )
     p.set_defaults(func=_cmd_convergence)
+    from . import vtkplot
+
+    p = sub.add_parser("vtkplot", help="render frames of the plant's ParaView series (PNG)")
+    vtkplot.add_arguments(p)
+    p.set_defaults(func=vtkplot.run)
     p = sub.add_parser("scenarios", help="list the built-in scenarios")
     p.set_defaults(func=_cmd_scenarios)
     return ap

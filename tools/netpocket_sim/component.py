@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import shutil
 import tempfile
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 from fmpy import calloc, extract, free
 from fmpy.fmi1 import FMICallException
@@ -47,7 +47,7 @@ class LogBook:
         self.callbacks.freeMemory = self._free
         self.callbacks.componentEnvironment = None
 
-    def _log(self, env, instance_name, status, category, message) -> None:  # noqa: ANN001
+    def _log(self, env, instance_name, status, category, message) -> None:
         label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
         cat = category.decode(errors="replace") if category else "-"
         text = message.decode(errors="replace") if message else ""
@@ -76,7 +76,7 @@ class Component:
         self.failed = False
         self._logging_on = logging_on
 
-    def __enter__(self) -> "Component":
+    def __enter__(self) -> Component:
         try:
             src = self.interface.path
             if src.is_dir():

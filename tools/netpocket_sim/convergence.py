@@ -352,6 +352,7 @@ def run_convergence(
     progress: Callable[[str], None] = print,
     after_each: Callable[[list[MeshRun]], None] | None = None,
     keep_data: Callable[[Mesh, np.ndarray], None] | None = None,
+    run_progress: Callable[[str], Callable[[float, float, float], None] | None] | None = None,
 ) -> list[MeshRun]:
     """Run ``scenario`` at every element size of ``sizes`` (coarse to fine, one after the
     other); a run that raises is recorded as ``failed`` and the study goes on.
@@ -360,6 +361,8 @@ def run_convergence(
         after_each: called with the runs so far after each one (e.g. to write the table).
         keep_data: called with each completed or stopped run's mesh and recorded signals (e.g.
             to write them as CSV, so that the outcome can be recomputed without the run).
+        run_progress: given a run's label, the master's progress callback for it (e.g.
+            :meth:`~.progress.TerminalProgress.for_terminal`), or None.
     """
     from .capture import run_capture
     from .interface import FmuInterface
@@ -375,10 +378,11 @@ def run_convergence(
         )
         s = scenario.with_parameters(plant={"net.n_around": mesh.n_around, "net.n_along": mesh.n_along})
         started = time.perf_counter()
+        line = run_progress(f"mesh {mesh.label}") if run_progress is not None else None
         try:
             run = run_capture(
                 plant_fmu, controller_fmu, s, stop_time=stop_time, step_size=step_size,
-                scheme=scheme, wall_limit=wall_limit,
+                scheme=scheme, wall_limit=wall_limit, progress=line,
             )
         except Exception as exc:  # noqa: BLE001 - a failing mesh is a result of the study
             wall = time.perf_counter() - started

@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence, Union
 
 from fmpy import read_model_description
 
-Scalar = Union[float, int, bool, str]
+Scalar = float | int | bool | str
 """A value of a Real, Integer or Boolean FMI variable."""
 
 _INDEX = re.compile(r"^(?P<base>.+)\[(?P<index>\d+)\]$")
@@ -65,7 +65,7 @@ class FmuInterface:
     log_categories: tuple[str, ...] = ()
 
     @classmethod
-    def read(cls, path: str | Path) -> "FmuInterface":
+    def read(cls, path: str | Path) -> FmuInterface:
         """Read the interface of the FMU at ``path``.
 
         Raises:

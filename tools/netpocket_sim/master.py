@@ -33,9 +33,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping, Sequence
 
 import numpy as np
 from fmpy.fmi1 import FMICallException
@@ -69,6 +69,8 @@ class MasterOptions:
         discard_state_dir: folder for the serialized state of an FMU that discards a step,
             as it was just before that step (``<name>.fmustate``, created if missing); None:
             not written (and no snapshots taken).
+        progress: called as ``progress(t, start_time, stop_time)`` after each communication
+            step (e.g. :class:`~.progress.TerminalProgress`); None: nothing.
     """
 
     stop_time: float
@@ -81,6 +83,7 @@ class MasterOptions:
     logging_on: bool = False
     wall_limit: float | None = None
     discard_state_dir: str | Path | None = None
+    progress: Callable[[float, float, float], None] | None = None
 
     def validate(self) -> None:
         """Raise ValueError naming the offending option."""
@@ -273,7 +276,7 @@ class _Snapshots:
             comp, state = self.states.pop(name)
             try:
                 comp.fmu.freeFMUstate(state)
-            except Exception:  # noqa: BLE001, S110 - an instance in error frees it with itself
+            except Exception:  # noqa: BLE001 - an instance in error frees it with itself
                 pass
 
     def free_all(self) -> None:
@@ -297,7 +300,7 @@ class _Snapshots:
         return path, f"; its state before that step (t = {t:.9g} s, inputs set): {path}"
 
 
-def _call(comp: Component, what: str, t: float, fn, *args) -> None:  # noqa: ANN001
+def _call(comp: Component, what: str, t: float, fn, *args) -> None:
     """Call an fmi2 function; on error mark the component failed and raise SimulationError."""
     try:
         fn(*args)
@@ -416,6 +419,8 @@ def _run(
                 u = u_next
                 _call(p, "setting inputs", t, p.set_values, {b: u[a] for a, b in c2p})
             store(k + 1, float(times[k + 1]))
+            if options.progress is not None:
+                options.progress(float(times[k + 1]), t0, t_end)
         return "completed", t_end, "", len(times), None
     finally:
         snapshots.free_all()

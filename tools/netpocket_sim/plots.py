@@ -4,16 +4,16 @@ spacecraft (m). A figure whose signals were not recorded is skipped (and reporte
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import matplotlib
 
 matplotlib.use("Agg")  # files only, no display
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from . import metrics as m  # noqa: E402
+from . import metrics as m
 
 AXES = ("x", "y", "z")
 

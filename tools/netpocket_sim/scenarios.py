@@ -26,9 +26,10 @@ import json
 import math
 import tomllib
 import warnings
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 from .interface import FmuInterface, Scalar
 
@@ -69,7 +70,7 @@ class Scenario:
         plant: Mapping[str, Any] | None = None,
         controller: Mapping[str, Any] | None = None,
         name: str | None = None,
-    ) -> "Scenario":
+    ) -> Scenario:
         """A copy with extra (overriding) parameters; vector values are expanded."""
         p = dict(self.plant)
         p.update(expand_vectors(plant or {}, "plant"))

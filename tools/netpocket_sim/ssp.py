@@ -18,9 +18,9 @@ from __future__ import annotations
 import shutil
 import tempfile
 import zipfile
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping
 from xml.etree import ElementTree as ET
 
 import numpy as np

@@ -22,12 +22,13 @@ import csv
 import itertools
 import traceback
 import warnings
+from collections.abc import Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 from .capture import run_capture
 from .interface import FmuInterface

@@ -11,8 +11,8 @@ horizontal, z up).
 
 Usage::
 
-    python -m netpocket_sim.vtkplot out/vtk/capture.pvd out/capture.png            # last frame
-    python -m netpocket_sim.vtkplot out/vtk/capture.pvd out/fig.png --time 6.5 --time 20
+    netpocket-sim vtkplot out/vtk/capture.pvd out/capture.png            # last frame
+    netpocket-sim vtkplot out/vtk/capture.pvd out/fig.png --time 6.5 --time 20
 
 Bad input (a missing file, XML that is not a series or a grid, a frame without one of the three
 parts, a grid without its points, cells or the expected cell array) raises :class:`VtkError`
@@ -24,8 +24,8 @@ from __future__ import annotations
 import argparse
 import sys
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -278,9 +278,8 @@ def render(pvd: str | Path, out_png: str | Path, time: float | Sequence[float] |
     return [t for t, _ in frames]
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m netpocket_sim.vtkplot",
-                                 description="Render frames of the plant's ParaView series.")
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The arguments of ``netpocket-sim vtkplot``."""
     ap.add_argument("pvd", help="the series, e.g. out/vtk/capture.pvd")
     ap.add_argument("png", help="the image to write")
     ap.add_argument("--time", type=float, action="append",
@@ -291,7 +290,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--elev", type=float, default=12.0, help="camera elevation (deg)")
     ap.add_argument("--azim", type=float, default=20.0, help="camera azimuth (deg)")
     ap.add_argument("--dpi", type=int, default=110)
-    a = ap.parse_args(argv)
+
+
+def run(a: argparse.Namespace) -> int:
+    """``netpocket-sim vtkplot``: render the frames; 2 on bad input (the reason on stderr)."""
     try:
         drawn = render(a.pvd, a.png, a.time, elev=a.elev, azim=a.azim, dpi=a.dpi,
                        titles=a.title)
@@ -300,6 +302,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     print(f"{a.png}: frames at t = {', '.join(f'{t:g}' for t in drawn)} s")
     return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m netpocket_sim.vtkplot``, the same as ``netpocket-sim vtkplot``."""
+    ap = argparse.ArgumentParser(prog="netpocket-sim vtkplot",
+                                 description="Render frames of the plant's ParaView series.")
+    add_arguments(ap)
+    return run(ap.parse_args(argv))
 
 
 if __name__ == "__main__":
