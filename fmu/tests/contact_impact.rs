@@ -279,7 +279,7 @@ fn target_striking_a_free_kevlar_net_conserves_momentum() {
     // momentum is not conserved exactly by generalized-alpha at rho_inf 0.8: its error is
     // O(h^2) per step and follows the trajectory's high-frequency content. Measured on this
     // strike: 2.7e-7 |L0| with the former quadratic tension ramp, 1.0e-5 |L0| with the C2
-    // smoothstep ramp (session 10; the contact starts 10 ms earlier and the trajectories part).
+    // smoothstep ramp (1b52403; the contact starts 10 ms earlier and the trajectories part).
     // A contact torque missing its lever arm would leave about |F| r t = 60 N x 0.8 m x 0.1 s
     // = 5 N m s, 1e-1 |L0|, so 3e-5 |L0| still tells the two apart by three orders.
     let s = strike_free_net(Arc::new(NetPlate::kevlar_default()), 1.0, 200, true);

@@ -13,7 +13,7 @@ use thrown::{run_thrown, thrown_params};
 fn thrown(depth: usize) -> Plant {
     let (plant, contact_steps) = run_thrown(thrown_params(|p| p.solver.anderson_depth = depth));
     // The contact chatters, in and out between the 10 ms samples: 5 of the 30 samples catch it
-    // with depth 0 (9 before the C2 tension switch, session 10) for the same slowing of the
+    // with depth 0 (measured 2026-12-17, 1b52403) for the same slowing of the
     // target (about 0.9 mm/s, asserted below), so the count only guards against no contact.
     assert!(contact_steps >= 4, "only {contact_steps} steps in contact");
     plant
@@ -26,19 +26,13 @@ fn mixing_reaches_the_plain_solution_in_fewer_iterations() {
     let (a, b) = (plain.state(), mixed.state());
     // The net slows the 400 kg target by about 1 mm/s over the run; both runs solve every step
     // to newton_tol (1e-8) of the impulse scale, or to the residual's roundoff floor where that
-    // is larger, and the chattering contact amplifies what is left. Measured (session 10), runs
-    // apart by: with the former quadratic tension ramp 1.4e-10 m/s (1.5e-7 of the change) and
-    // net coordinates 3.7e-10 m, 787 iterations against 444; with the C2 smoothstep ramp
-    // 1.43e-9 m/s (1.6e-6) and 4.3e-8 m, 571 against 367. Tightening newton_tol to 1e-10 or
-    // 1e-12 leaves both gaps where they are (1.28e-10 and 1.55e-9 m/s): the floor, not the
-    // tolerance. What grew is the trajectory's sensitivity: perturbing net.slack_band by 1e-9 of
-    // itself moves the end state by 3.8e-12 m/s and 1.0e-11 m with the former ramp, by 7.8e-11
-    // m/s and 2.4e-9 m with the smoothstep. Since session 11's stopping rules (no backtracking
-    // or refactorising on the residual's noise once its test is met; one matrix across step
-    // lengths that differ by roundoff) the runs parted by 2.7e-10 m/s and 8.0e-9 m; since
-    // session 12's slope-weighted increment test by 4.0e-10 m/s and 1.2e-8 m, 654 iterations
-    // against 444. A solver that converged to a different solution would miss by the change
-    // itself.
+    // is larger, and the chattering contact amplifies what is left. Measured 2026-12-18 at
+    // 2ee58d8: the runs part by 4.0e-10 m/s and 1.2e-8 m, in 654 iterations without the mixing
+    // and 444 with it. Tightening newton_tol to 1e-10 or 1e-12 leaves the gap where it is
+    // (measured at 1b52403): the floor, not the tolerance. The trajectory is that sensitive:
+    // perturbing net.slack_band by 1e-9 of itself moves the end state by 7.8e-11 m/s and
+    // 2.4e-9 m (1b52403). A solver that converged to a different solution would miss by the
+    // change itself.
     let dv = (a.target.v - b.target.v).norm();
     let change = (a.target.v - nalgebra::Vector3::new(0.5, 0.0, 0.0)).norm();
     let dx =

@@ -25,7 +25,7 @@
 //! rate `B_m(e) e_dot` with `e` at fixed `e_dot`, `beta B_mᵀ C (∂eps_dot/∂e)` (relative size
 //! `beta |ṙ_x|`: about 1e-4 in free flight, but up to 13 % of single entries at the crumpled
 //! mouth rim of the 2 m capture, whose slopes turn at several 1/s). It is not symmetric, so
-//! with it the net block takes LU instead of Cholesky. Measured with it (session 13, 2 m
+//! with it the net block takes LU instead of Cholesky. Measured with it (2026-12-18, 91cd645, 2 m
 //! escape scenario, one thread): the 7.5-8.5 s capture window 7,308 iterations and 1,930
 //! factorisations against 7,296 and 1,922 without, the 3-4 s free flight 2.6 s against 2.2 s.
 //! So it stays out.

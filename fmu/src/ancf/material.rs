@@ -136,7 +136,7 @@ impl PlateMaterial for IsotropicPlate {
 /// points sit near zero strain). The former quadratic ramp `eps^2/(2 delta)` had one at both
 /// ends; the 2 m escape scenario's capture window (8.0-8.5 s) took 1,795 Newton iterations and
 /// 352 factorisations with it, 1,736 and 299 with the smoothstep, its tow window (12-13 s) 2,706
-/// and 407 against 2,470 and 309 (`docs/validation.md`, session 10).
+/// and 407 against 2,470 and 309 (measured 2026-12-17, 1b52403).
 ///
 /// In compression the threads buckle, so the residual compressive resultant saturates at the
 /// buckling load `N_b = buckling_load` (N/m) instead of growing linearly:

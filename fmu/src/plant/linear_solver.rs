@@ -63,7 +63,7 @@
 //! contact and rigid-body terms as triplets. When the contact set changes, only the triplets
 //! are mapped again. On the 2 m escape scenario's 8.0-8.5 s window this took the run from 9.0 s
 //! to 6.9 s against plain triplets (same iterations and factorisations): the element part is
-//! about 90 % of the 340k entries (306,576 values; 30-40k contact triplets). Since session 17
+//! about 90 % of the 340k entries (306,576 values; 30-40k contact triplets). Since d1ba0e8
 //! the element loop sums each element's couplings to the spacecraft before emitting them
 //! (`element_entries` in the plant), which leaves 138,096 values at 2 m.
 

@@ -359,8 +359,8 @@ pub const SAME_STEP: f64 = 1e-9;
 /// tangent half its outer products (damped force and tangent 22.7 -> 16.5 us an element,
 /// `cargo bench --bench net`). The residual keeps the exact bending force, so only the Newton
 /// path changes. On the 2 m escape scenario's 8.0-8.5 s window (one thread, CPU time, two
-/// alternating runs, session 9): 6.70 and 6.35 s against 8.39 and 7.91 s with the Gauss-Newton
-/// bending tangent (`B_bᵀ D B_b`, used from session 6 to 8), 1,795 iterations, 352
+/// alternating runs, 2026-12-17, 2d366a5): 6.70 and 6.35 s against 8.39 and 7.91 s with the
+/// Gauss-Newton bending tangent (`B_bᵀ D B_b`), 1,795 iterations, 352
 /// factorisations and no halving against 1,887, 374 and 2; the tow window 12-14 s 16.97 s
 /// against 17.85 s, 5,975 iterations and 984 factorisations against 5,944 and 986.
 pub const NEWTON_BENDING_TANGENT: BendingTangent = BendingTangent::Dropped;
@@ -1799,7 +1799,8 @@ pub const SLOPE_REACH: f64 = 4.0 / 27.0;
 /// So `h max_k w_k |Δu_k| <= newton_dx_tol` says that the last Newton increment moved no point
 /// of the net by more than `newton_dx_tol` metres. Measured as metres, a slope was held
 /// `1 / (SLOPE_REACH a)` times tighter than a position: 3.4x at 2 m, 6.8x at 1 m, 13.5x at
-/// 0.5 m, where 36 % of the residual evaluations served that test alone (session 11).
+/// 0.5 m, where 36 % of the residual evaluations served that test alone (measured 2026-12-17
+/// on the 0.5 m free flight, 0-0.3 s, before e6dd619).
 fn increment_reach(mesh: &Mesh, attach: &Attachment, unknowns: usize) -> Vec<f64> {
     // Longest element side along each slope direction, per node.
     let mut side = vec![[0.0f64; 2]; mesh.reference.len()];
