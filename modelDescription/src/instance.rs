@@ -600,7 +600,8 @@ impl<M: Model> Instance<M> {
         })
     }
 
-    /// `fmi2SetReal`: legality per variable, finite values, parameter bounds.
+    /// `fmi2SetReal`: legality per variable, finite values, the declared bounds of parameters
+    /// and inputs (inclusive, FMI 2.0 section 2.2.7), each refusal naming the variable.
     ///
     /// # Safety
     /// Arrays NULL or of length `n`.
@@ -614,7 +615,8 @@ impl<M: Model> Instance<M> {
                 if !x.is_finite() {
                     return refuse(format!("cannot set {} to {x}: not finite", var_label(v)));
                 }
-                if let (Causality::Parameter, Some(a)) = (v.causality, v.real()) {
+                if let (Causality::Parameter | Causality::Input, Some(a)) = (v.causality, v.real())
+                {
                     if let Some(lo) = a.min.filter(|&lo| x < lo) {
                         return refuse(format!(
                             "cannot set {} to {x}: below its min {lo}",
@@ -647,7 +649,7 @@ impl<M: Model> Instance<M> {
             for (r, &x) in vrs.iter().zip(vals) {
                 let v = s.lookup(VarType::Integer, *r)?;
                 s.check_settable(v)?;
-                if let (Causality::Parameter, TypedAttributes::Integer(a)) =
+                if let (Causality::Parameter | Causality::Input, TypedAttributes::Integer(a)) =
                     (v.causality, &v.attributes)
                 {
                     if a.min.is_some_and(|lo| x < lo) || a.max.is_some_and(|hi| x > hi) {
@@ -715,7 +717,9 @@ impl<M: Model> Instance<M> {
     }
 
     /// `fmi2DoStep`: `t` must equal the instance time (relative tolerance
-    /// `1e-12 max(1, |t|)`), `h > 0`, and the step must not pass a defined stop time.
+    /// `1e-12 max(1, |t|)`), `h > 0`, and the step must not pass a defined stop time. A step
+    /// that does not move the time (`t + h == t` in f64, `h` below the resolution of `t`) is
+    /// `fmi2Discard` with the reason, before the model is called.
     pub fn do_step(&mut self, t: f64, h: f64) -> Status {
         self.run(F::DoStep, |s| {
             s.require_kind(FmuKind::CoSimulation)?;
@@ -738,6 +742,17 @@ impl<M: Model> Instance<M> {
                 if end > stop + 1e-12 * stop.abs().max(1.0) {
                     return refuse(format!("step to {end} s passes the stop time {stop} s"));
                 }
+            }
+            if end <= t {
+                s.layer.state = S::StepFailed;
+                s.logger.log(
+                    Status::Discard,
+                    &format!(
+                        "fmi2DoStep: communicationStepSize {h:e} s does not move the time {t} s (below its f64 resolution {:e} s): no progress",
+                        t.abs().next_up() - t.abs()
+                    ),
+                );
+                return Ok(Status::Discard);
             }
             match s.model.do_step(t, h) {
                 StepOutcome::Completed => {

@@ -9,9 +9,12 @@
 //!   FMI 2.0 function (common, co-simulation, model exchange) over it as C symbols.
 //! - [`instance`] (state machine, checks, FMU state), [`machine`] (call-sequence states),
 //!   [`logger`], [`resource`], [`fmu_state`], [`state_io`], [`ffi`] (the generic C ABI).
+//! - [`conformance`]: checks of an FMU against its description through the C ABI (a recording
+//!   logger, a harness, the declared-bounds check) for the FMU crates' tests.
 //!
 //! See `modelDescription/README.md` for how to write a model.
 
+pub mod conformance;
 pub mod description;
 mod export;
 pub mod ffi;

@@ -1,8 +1,9 @@
 //! The FMI 2.0 call-sequence state machine: the states of an instance and, per function, the
 //! states in which it may be called (the masks of the Reference FMUs' `fmi2Functions.c`, after
-//! the state-machine figures of FMI 2.0 sections 3.2.3 and 4.2.4; `fmi2SetFMUstate` and
-//! `fmi2DeSerializeFMUstate` are refused in the error state, since after fmi2Error only
-//! free, reset and diagnostic getters are legal).
+//! the state-machine figures of FMI 2.0 sections 3.2.3 and 4.2.4). In the error state the
+//! FMU-state functions stay legal, `fmi2SetFMUstate` and `fmi2DeSerializeFMUstate` included:
+//! FMI 2.0 section 2.1.8 lets an importer restart from a state saved before the error
+//! (`fmi2SetFMUstate` then restores the saved call-sequence state too).
 
 use std::fmt;
 
@@ -28,7 +29,7 @@ pub enum MachineState {
     StepCanceled = 1 << 8,
     /// After fmi2Terminate.
     Terminated = 1 << 9,
-    /// After fmi2Error: only free, reset and getters.
+    /// After fmi2Error: free, reset, getters and the FMU-state functions.
     Error = 1 << 10,
     /// After fmi2Fatal: only free.
     Fatal = 1 << 11,
@@ -183,10 +184,12 @@ impl Fmi2Function {
                 S::EventMode,
                 S::StepComplete,
             ]),
-            F::GetFMUstate | F::FreeFMUstate | F::SerializedFMUstateSize | F::SerializeFMUstate => {
-                ANY_LIVE
-            }
-            F::SetFMUstate | F::DeSerializeFMUstate => ANY_LIVE & !(S::Error as u16),
+            F::GetFMUstate
+            | F::SetFMUstate
+            | F::FreeFMUstate
+            | F::SerializedFMUstateSize
+            | F::SerializeFMUstate
+            | F::DeSerializeFMUstate => ANY_LIVE,
             F::GetDirectionalDerivative => GETTERS,
             F::EnterEventMode => m(&[S::EventMode, S::ContinuousTimeMode]),
             F::NewDiscreteStates | F::EnterContinuousTimeMode => S::EventMode as u16,

@@ -482,6 +482,33 @@ impl ScalarVariable {
         self
     }
 
+    /// Appends the accepted range to the description, from the declared `min` and `max`
+    /// (inclusive, as FMI 2.0 defines them) and the unit: "...; accepted [0.001, 1e4] 1/s",
+    /// "accepted >= 0 kg" when only a min is declared. Call it after `min`/`max`, so that the
+    /// variable tables generated from the description show the range the FMU enforces.
+    pub fn range_in_description(mut self) -> Self {
+        let (min, max, unit) = match &self.attributes {
+            TypedAttributes::Real(a) => (a.min, a.max, a.unit.clone().unwrap_or_default()),
+            TypedAttributes::Integer(a) => {
+                (a.min.map(f64::from), a.max.map(f64::from), String::new())
+            }
+            _ => return self,
+        };
+        let range = match (min, max) {
+            (Some(lo), Some(hi)) => format!("[{}, {}]", bound_text(lo), bound_text(hi)),
+            (Some(lo), None) => format!(">= {}", bound_text(lo)),
+            (None, Some(hi)) => format!("<= {}", bound_text(hi)),
+            (None, None) => return self,
+        };
+        let unit = if unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {unit}")
+        };
+        self.description = format!("{}; accepted {range}{unit}", self.description);
+        self
+    }
+
     /// Sets the nominal value of a Real variable.
     pub fn nominal(mut self, nominal: f64) -> Self {
         if let TypedAttributes::Real(a) = &mut self.attributes {
@@ -604,6 +631,17 @@ pub fn is_structured_name(name: &str) -> bool {
         }
         true
     })
+}
+
+/// A bound as the variable tables print it: plain decimals between 1e-3 and 1e5, else
+/// exponent form (`1e-6`, `2.5e9`); integers exactly.
+pub fn bound_text(x: f64) -> String {
+    let a = x.abs();
+    if x == x.trunc() && a < 1e5 || (1e-3..1e5).contains(&a) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
 }
 
 #[cfg(test)]

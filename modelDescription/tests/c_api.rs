@@ -521,17 +521,13 @@ fn resource_locations_of_all_forms() {
     unsafe { f::fmi2FreeInstance::<L>(c) };
 }
 
-#[test]
-fn fmu_state_round_trip_and_corruption() {
-    let rec = Recorder::default();
-    let c = initialised(&rec, 1);
+/// A new FMU state of `c` and its serialised bytes.
+unsafe fn saved(c: *mut c_void) -> (*mut c_void, Vec<c_char>) {
+    let mut s: *mut c_void = null_mut();
+    let mut size = 0usize;
+    // SAFETY: a live component; `bytes` has the size the FMU asked for.
     unsafe {
-        set_real(c, VR_U, 0.2);
-        f::fmi2DoStep::<L>(c, 0.0, 0.3, 0);
-        let mut s: *mut c_void = null_mut();
         assert_eq!(f::fmi2GetFMUstate::<L>(c, &mut s), Status::Ok);
-        let (_, y_saved) = get_real(c, VR_Y);
-        let mut size = 0usize;
         assert_eq!(
             f::fmi2SerializedFMUstateSize::<L>(c, s, &mut size),
             Status::Ok
@@ -541,6 +537,69 @@ fn fmu_state_round_trip_and_corruption() {
             f::fmi2SerializeFMUstate::<L>(c, s, bytes.as_mut_ptr(), size),
             Status::Ok
         );
+        (s, bytes)
+    }
+}
+
+/// FMI 2.0 section 2.1.8: after fmi2Error an importer may restart from an FMU state saved
+/// before the error, with `fmi2SetFMUstate`, and may deserialise a saved state first. The
+/// restored instance is back in the saved state (stepComplete at the saved time) and steps on
+/// to the same values as the instance that never failed.
+#[test]
+fn a_state_saved_before_an_error_restores_the_instance() {
+    let rec = Recorder::default();
+    let c = initialised(&rec, 1);
+    unsafe {
+        set_real(c, VR_U, 0.2);
+        assert_eq!(f::fmi2DoStep::<L>(c, 0.0, 0.3, 0), Status::Ok);
+        let (mut s, bytes) = saved(c);
+        let size = bytes.len();
+        assert_eq!(f::fmi2DoStep::<L>(c, 0.3, 0.4, 0), Status::Ok);
+        let (_, y_ref) = get_real(c, VR_Y);
+        // Set the state back, then fail: a step from the wrong communication point.
+        assert_eq!(f::fmi2SetFMUstate::<L>(c, s), Status::Ok);
+        assert_eq!(f::fmi2DoStep::<L>(c, 5.0, 0.4, 0), Status::Error);
+        assert_eq!(
+            f::fmi2DoStep::<L>(c, 0.3, 0.4, 0),
+            Status::Error,
+            "error state"
+        );
+        assert_eq!(f::fmi2SetFMUstate::<L>(c, s), Status::Ok, "{}", rec.dump());
+        assert_eq!(
+            f::fmi2DoStep::<L>(c, 0.3, 0.4, 0),
+            Status::Ok,
+            "{}",
+            rec.dump()
+        );
+        assert_eq!(get_real(c, VR_Y).1, y_ref);
+        // The same from the serialised bytes, deserialised in the error state.
+        assert_eq!(f::fmi2DoStep::<L>(c, 0.0, 0.1, 0), Status::Error);
+        let mut s2: *mut c_void = null_mut();
+        assert_eq!(
+            f::fmi2DeSerializeFMUstate::<L>(c, bytes.as_ptr(), size, &mut s2),
+            Status::Ok,
+            "{}",
+            rec.dump()
+        );
+        assert_eq!(f::fmi2SetFMUstate::<L>(c, s2), Status::Ok);
+        assert_eq!(f::fmi2DoStep::<L>(c, 0.3, 0.4, 0), Status::Ok);
+        assert_eq!(get_real(c, VR_Y).1, y_ref);
+        assert_eq!(f::fmi2FreeFMUstate::<L>(c, &mut s), Status::Ok);
+        assert_eq!(f::fmi2FreeFMUstate::<L>(c, &mut s2), Status::Ok);
+        f::fmi2FreeInstance::<L>(c);
+    }
+}
+
+#[test]
+fn fmu_state_round_trip_and_corruption() {
+    let rec = Recorder::default();
+    let c = initialised(&rec, 1);
+    unsafe {
+        set_real(c, VR_U, 0.2);
+        f::fmi2DoStep::<L>(c, 0.0, 0.3, 0);
+        let (_, y_saved) = get_real(c, VR_Y);
+        let (mut s, mut bytes) = saved(c);
+        let size = bytes.len();
         assert_eq!(
             &bytes[..8].iter().map(|&b| b as u8).collect::<Vec<_>>(),
             b"NPFMUST\0"

@@ -1,10 +1,9 @@
 //! Test models and a recording logger for the FMI layer's tests.
 #![allow(dead_code)]
 
-use std::ffi::{c_char, c_int, c_void, CStr, CString};
-use std::sync::{Mutex, OnceLock};
+use std::ffi::CString;
+use std::sync::OnceLock;
 
-use netpocket_fmi::ffi::{CallbackFunctions, LoggerFn};
 use netpocket_fmi::{
     EventUpdate, InstantiateContext, Model, ModelDescription, ScalarVariable, StateError,
     StateReader, StateWriter, StepOutcome, Variability,
@@ -283,81 +282,8 @@ impl Model for Panicker {
     }
 }
 
-/// One logged message.
-#[derive(Debug, Clone, PartialEq)]
-pub struct LogLine {
-    pub instance: String,
-    pub status: i32,
-    pub category: String,
-    pub message: String,
-}
-
-/// What the recording logger's componentEnvironment points to.
-#[derive(Default)]
-pub struct Recorder {
-    pub lines: Mutex<Vec<LogLine>>,
-}
-
-impl Recorder {
-    pub fn take(&self) -> Vec<LogLine> {
-        std::mem::take(&mut *self.lines.lock().unwrap())
-    }
-    pub fn any(&self, needle: &str) -> bool {
-        self.lines
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|l| l.message.contains(needle))
-    }
-    pub fn dump(&self) -> String {
-        format!("{:#?}", self.lines.lock().unwrap())
-    }
-}
-
-extern "C" fn record(
-    env: *mut c_void,
-    instance: *const c_char,
-    status: c_int,
-    category: *const c_char,
-    message: *const c_char,
-) {
-    assert!(!env.is_null() && !instance.is_null() && !category.is_null() && !message.is_null());
-    // SAFETY: the layer passes the Recorder we gave it and valid C strings.
-    let (rec, i, c, m) = unsafe {
-        (
-            &*(env as *const Recorder),
-            CStr::from_ptr(instance).to_string_lossy().into_owned(),
-            CStr::from_ptr(category).to_string_lossy().into_owned(),
-            CStr::from_ptr(message).to_string_lossy().into_owned(),
-        )
-    };
-    rec.lines.lock().unwrap().push(LogLine {
-        instance: i,
-        status,
-        category: c,
-        message: m,
-    });
-}
-
-/// Callbacks logging into `rec` (which must outlive the instance).
-pub fn callbacks(rec: &Recorder) -> CallbackFunctions {
-    // SAFETY: on x86_64 SysV and aarch64 Linux a non-variadic C function with the same fixed
-    // parameters is called correctly through a variadic pointer when only the fixed
-    // arguments are passed (which is all the layer does).
-    let logger: LoggerFn = unsafe {
-        std::mem::transmute::<
-            extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char),
-            LoggerFn,
-        >(record)
-    };
-    CallbackFunctions {
-        logger: Some(logger),
-        allocate_memory: None,
-        free_memory: None,
-        step_finished: None,
-        component_environment: rec as *const Recorder as *mut c_void,
-    }
-}
+#[allow(unused_imports)]
+pub use netpocket_fmi::conformance::{callbacks, LogLine, Recorder};
 
 pub fn cstr(s: &str) -> CString {
     CString::new(s).unwrap()
