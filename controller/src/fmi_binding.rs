@@ -80,6 +80,27 @@ fn fmi_unit(unit: &str) -> &str {
     }
 }
 
+/// The inputs: name, first value reference, start values, unit, bound B of the accepted
+/// range [-B, B] per component, description. The bounds are the physical envelope the laws
+/// are meant for, far beyond the scenarios: |q_i| <= 1.5 (the largest |q| any q_norm_tol
+/// admits; the norm is checked jointly), body rates 10 rad/s (573 deg/s; the spin scenario's
+/// target turns at 2 deg/s), positions 1e7 m, speeds 1e4 m/s, torque estimates 1e9 N m. A
+/// value outside is refused at fmi2SetReal naming the input, before the observer or the
+/// laws integrate it.
+#[allow(clippy::type_complexity)]
+pub static INPUTS: [(&str, u32, &[f64], &str, f64, &str); 5] = [
+    ("q", vr::Q, &[1.0, 0.0, 0.0, 0.0], "", 1.5, "spacecraft attitude quaternion (Hamilton, scalar first, body to inertial; |q| within q_norm_tol of 1 jointly)"),
+    ("w", vr::W, &[0.0; 3], "rad/s", 10.0, "spacecraft body rates"),
+    ("r", vr::R, &[0.0; 3], "m", 1e7, "spacecraft position, inertial"),
+    ("v", vr::V, &[0.0; 3], "m/s", 1e4, "spacecraft velocity, inertial"),
+    ("torque_est", vr::TORQUE_EST, &[0.0; 3], "N.m", 1e9, "model-based collision torque estimate on the spacecraft, body frame, about its centre of mass"),
+];
+
+/// Most observer RK4 steps one `fmi2DoStep` takes (about 0.1 s of CPU time at 0.1 us per
+/// step): a communication step longer than this many `eso_step`s (1,000 s at the default
+/// 1 ms) is discarded before any work, so that every call returns promptly.
+pub const MAX_OBSERVER_STEPS_PER_CALL: f64 = 1e6;
+
 fn build_description() -> ModelDescription {
     let d = ControllerParams::default();
     let mut b = ModelDescription::builder("AttitudeController", "AttitudeController")
@@ -92,23 +113,15 @@ fn build_description() -> ModelDescription {
         .unit(Unit::si("rad/s3", [0, 0, -3, 0, 0, 0, 0, 1]))
         .unit(Unit::si("N.m/s", [1, 2, -3, 0, 0, 0, 0, 0]))
         .unit(Unit::si("N.m.s", [1, 2, -1, 0, 0, 0, 0, 0]));
-    let inputs: [(&str, u32, &[f64], &str, &str); 5] = [
-        ("q", vr::Q, &[1.0, 0.0, 0.0, 0.0], "", "spacecraft attitude quaternion (Hamilton, scalar first, body to inertial)"),
-        ("w", vr::W, &[0.0; 3], "rad/s", "spacecraft body rates"),
-        ("r", vr::R, &[0.0; 3], "m", "spacecraft position, inertial"),
-        ("v", vr::V, &[0.0; 3], "m/s", "spacecraft velocity, inertial"),
-        ("torque_est", vr::TORQUE_EST, &[0.0; 3], "N.m", "model-based collision torque estimate on the spacecraft, body frame, about its centre of mass"),
-    ];
-    for (name, base, starts, unit, desc) in inputs {
+    for (name, base, starts, unit, bound, desc) in INPUTS {
         for (i, s) in starts.iter().enumerate() {
             let n = format!("{name}[{}]", i + 1);
-            b = b.variable(ScalarVariable::real_input(
-                &n,
-                base + i as u32,
-                *s,
-                unit,
-                desc,
-            ));
+            b = b.variable(
+                ScalarVariable::real_input(&n, base + i as u32, *s, unit, desc)
+                    .min(-bound)
+                    .max(bound)
+                    .range_in_description(),
+            );
         }
     }
     let outputs: [(&str, u32, usize, &str, &str); 5] = [
@@ -204,7 +217,8 @@ fn build_description() -> ModelDescription {
     b = b.variable(
         ScalarVariable::integer_parameter("mode", vr::MODE, d.mode.index(), "control law: 0 PD, 1 standard SMC, 2 FTSMC, 3 FTSMC + ESO, 4 FF + FTSMC, 5 FF + FTSMC + ESO (the paper)")
             .min(0.0)
-            .max(5.0),
+            .max(5.0)
+            .range_in_description(),
     );
     for (i, p) in REAL_PARAMETERS.iter().enumerate() {
         b = b.variable(
@@ -216,7 +230,8 @@ fn build_description() -> ModelDescription {
                 p.description,
             )
             .min(p.min)
-            .max(p.max),
+            .max(p.max)
+            .range_in_description(),
         );
     }
     for (i, p) in BOOLEAN_PARAMETERS.iter().enumerate() {
@@ -237,7 +252,12 @@ pub struct AttitudeController {
     params: ControllerParams,
     inputs: Inputs,
     controller: Option<Controller>,
+    /// The instance time (s), as the importer counts it.
     time: f64,
+    /// `fmi2SetupExperiment`'s start time (s). The controller runs on the time since the
+    /// start, `time - start_time`: its schedules (`tow.t_start`, the observer switch `T`)
+    /// count from the start of the experiment, as the plant's do.
+    start_time: f64,
     cache: Cell<Option<Outputs>>,
 }
 
@@ -277,13 +297,18 @@ impl AttitudeController {
         }
     }
 
+    /// The time since the start of the experiment (s) at the instance time `t` (s).
+    fn since_start(&self, t: f64) -> f64 {
+        t - self.start_time
+    }
+
     fn outputs(&self) -> Result<Outputs, String> {
         if let Some(o) = self.cache.get() {
             return Ok(o);
         }
         let o = self
             .controller()?
-            .outputs(self.time, &self.inputs)
+            .outputs(self.since_start(self.time), &self.inputs)
             .map_err(|e| e.to_string())?;
         self.cache.set(Some(o));
         Ok(o)
@@ -309,6 +334,7 @@ impl Model for AttitudeController {
             inputs: Inputs::default(),
             controller: None,
             time: 0.0,
+            start_time: 0.0,
             cache: Cell::new(None),
         })
     }
@@ -337,7 +363,7 @@ impl Model for AttitudeController {
         if let Some(k) = idx(v, vr::DERIVATIVES, 6) {
             return Ok(self
                 .controller()?
-                .derivatives(self.time, &self.inputs)
+                .derivatives(self.since_start(self.time), &self.inputs)
                 .map_err(|e| e.to_string())?[k]);
         }
         let o = self.outputs()?;
@@ -431,6 +457,7 @@ impl Model for AttitudeController {
         _tol: Option<f64>,
     ) -> Result<(), String> {
         self.time = start_time;
+        self.start_time = start_time;
         self.cache.set(None);
         Ok(())
     }
@@ -444,9 +471,21 @@ impl Model for AttitudeController {
     }
 
     fn do_step(&mut self, t: f64, h: f64) -> StepOutcome {
+        let steps = h / self.params.eso_step;
+        if steps > MAX_OBSERVER_STEPS_PER_CALL {
+            return StepOutcome::Discard {
+                reason: format!(
+                    "communicationStepSize {h} s is {steps:.3e} observer steps of eso_step = {} s, more than the {MAX_OBSERVER_STEPS_PER_CALL:e} one fmi2DoStep takes; use communication steps of at most {:e} s",
+                    self.params.eso_step,
+                    MAX_OBSERVER_STEPS_PER_CALL * self.params.eso_step
+                ),
+                last_successful_time: t,
+            };
+        }
         let inputs = self.inputs;
+        let since_start = self.since_start(t);
         let result = match self.controller_mut() {
-            Ok(c) => c.step(t, h, &inputs).map_err(|e| e.to_string()),
+            Ok(c) => c.step(since_start, h, &inputs).map_err(|e| e.to_string()),
             Err(e) => Err(e),
         };
         match result {
@@ -477,6 +516,7 @@ impl Model for AttitudeController {
             w.f64(*x);
         }
         w.f64(self.time);
+        w.f64(self.start_time);
         w.bool(self.controller.is_some());
         if let Some(c) = &self.controller {
             w.f64_slice(&c.states());
@@ -510,6 +550,7 @@ impl Model for AttitudeController {
             *x = r.f64("inputs")?;
         }
         let time = r.f64("time")?;
+        let start_time = r.f64("start time")?;
         let controller = if r.bool("controller present")? {
             let mut c = Controller::new(params).map_err(|e| StateError(e.to_string()))?;
             let mut states = [0.0; 6];
@@ -533,6 +574,7 @@ impl Model for AttitudeController {
             inputs,
             controller,
             time,
+            start_time,
             cache: Cell::new(None),
         };
         Ok(())
@@ -555,7 +597,7 @@ impl Model for AttitudeController {
         dx.copy_from_slice(
             &self
                 .controller()?
-                .derivatives(t, &self.inputs)
+                .derivatives(self.since_start(t), &self.inputs)
                 .map_err(|e| e.to_string())?,
         );
         Ok(())
@@ -583,11 +625,11 @@ impl Model for AttitudeController {
 
     fn event_update(&mut self, t: f64) -> Result<EventUpdate, String> {
         self.time = t;
-        let inputs = self.inputs;
+        let (inputs, t0) = (self.inputs, self.start_time);
         let c = self.controller_mut()?;
         c.update_discrete(&inputs).map_err(|e| e.to_string())?;
         Ok(EventUpdate {
-            next_event_time: c.next_time_event(t),
+            next_event_time: c.next_time_event(t - t0).map(|te| te + t0),
             ..EventUpdate::default()
         })
     }

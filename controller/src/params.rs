@@ -144,7 +144,8 @@ pub struct RealParameter {
     pub name: &'static str,
     /// SI unit ("1" for dimensionless).
     pub unit: &'static str,
-    /// Smallest admissible value (inclusive; the strict bounds are checked by `validate`).
+    /// Smallest admissible value (inclusive, declared as the FMI `min`: a strict inequality of
+    /// a law, such as alpha1 > 1, is a closed range inside it).
     pub min: f64,
     /// Largest admissible value (inclusive).
     pub max: f64,
@@ -196,58 +197,58 @@ real_parameters! {
     "K[1]", "1", 0.0, 10.0, "feedforward gain K on the collision torque estimate, x_B (Table 1: 1)", |p| p.feedforward_gain.x;
     "K[2]", "1", 0.0, 10.0, "feedforward gain K, y_B (Table 1: 1)", |p| p.feedforward_gain.y;
     "K[3]", "1", 0.0, 10.0, "feedforward gain K, z_B (Table 1: 1)", |p| p.feedforward_gain.z;
-    "q_d[1]", "1", -1.0, 1.0, "attitude to hold, quaternion scalar part q0 (normalised when used)", |p| p.attitude_reference.w;
+    "q_d[1]", "1", -1.0, 1.0, "attitude to hold, quaternion scalar part q0 (normalised when used; |q_d| >= 0.5 jointly)", |p| p.attitude_reference.w;
     "q_d[2]", "1", -1.0, 1.0, "attitude to hold, quaternion q1", |p| p.attitude_reference.v.x;
     "q_d[3]", "1", -1.0, 1.0, "attitude to hold, quaternion q2", |p| p.attitude_reference.v.y;
     "q_d[4]", "1", -1.0, 1.0, "attitude to hold, quaternion q3", |p| p.attitude_reference.v.z;
-    "k1", "1/s", 0.0, 1e4, "sliding surface gain k1 > 0 of sig^alpha1(q_v) (Table 1: 10)", |p| p.surface.k1;
-    "k2", "1/s", 0.0, 1e4, "sliding surface gain k2 > 0 of beta(q_v) (Table 1: 2)", |p| p.surface.k2;
-    "alpha1", "1", 1.0, 5.0, "surface exponent alpha1 > 1 (Table 1: 11/5)", |p| p.surface.a1;
-    "alpha2", "1", 0.0, 1.0, "surface exponent 0 < alpha2 < 1 (Table 1: 11/19)", |p| p.surface.a2;
-    "psi", "1", 0.0, 1.0, "singularity-avoidance threshold 0 < psi < 1 on |q_e,i| (not in the paper)", |p| p.surface.psi;
+    "k1", "1/s", 1e-3, 1e4, "sliding surface gain k1 of sig^alpha1(q_v) (Table 1: 10)", |p| p.surface.k1;
+    "k2", "1/s", 1e-3, 1e4, "sliding surface gain k2 of beta(q_v) (Table 1: 2)", |p| p.surface.k2;
+    "alpha1", "1", 1.001, 5.0, "surface exponent alpha1 > 1 (Table 1: 11/5)", |p| p.surface.a1;
+    "alpha2", "1", 0.001, 0.999, "surface exponent 0 < alpha2 < 1 (Table 1: 11/19)", |p| p.surface.a2;
+    "psi", "1", 1e-6, 0.999, "singularity-avoidance threshold 0 < psi < 1 on |q_e,i| (not in the paper)", |p| p.surface.psi;
     "q0_guard", "1", 1e-9, 0.5, "lower bound on |q_e0| inside phi^-1 (surface singular at 180 deg)", |p| p.surface.q0_guard;
-    "k3", "1", 0.0, 1e6, "reaching-law gain k3 > 0 of sig^alpha3(S) (rad/s2 per (rad/s)^alpha3, or N.m per (rad/s)^alpha3 in torque units; not in the paper)", |p| p.reaching.k3;
-    "k4", "1", 0.0, 1e6, "reaching-law gain k4 > 0 of sig^alpha4(S) (units as k3; not in the paper)", |p| p.reaching.k4;
-    "k5", "1", 0.0, 1e6, "reaching-law gain k5 > 0 of S (1/s, or N.m.s in torque units; not in the paper)", |p| p.reaching.k5;
-    "alpha3", "1", 1.0, 5.0, "reaching-law exponent alpha3 > 1 (Table 1: 11/5)", |p| p.reaching.a3;
-    "alpha4", "1", 0.0, 1.0, "reaching-law exponent 0 < alpha4 < 1 (Table 1: 11/19)", |p| p.reaching.a4;
-    "l1", "1/s", 0.0, 1e6, "observer gain l1 > 0 of sig^a(omega - y1) in dy1/dt (not in the paper; 2 w_o)", |p| p.eso.l1;
-    "l2", "1/s2", 0.0, 1e9, "observer gain l2 > 0 of sig^(2a-1)(omega - y1) in dy2/dt (not in the paper; w_o^2)", |p| p.eso.l2;
-    "zeta", "1", 1.0, 1.5, "observer exponent a > 1 while t <= T (Table 1: 1.01)", |p| p.eso.zeta;
-    "o1", "1", 0.5, 1.0, "observer exponent 0.5 < a < 1 after T (Table 1: 0.99)", |p| p.eso.o1;
-    "T", "s", 0.0, 1e6, "observer time switch T: exponent zeta up to T, o1 after (not in the paper)", |p| p.eso.switch_time;
-    "beta1", "1/s", 0.0, 1e6, "Table 1 beta1 (4): y1 gain after T when eso_table1_gains", |p| p.eso.beta1;
-    "beta2", "1/s2", 0.0, 1e9, "Table 1 beta2 (2): y2 gain after T when eso_table1_gains", |p| p.eso.beta2;
-    "gamma2", "1/s2", 0.0, 1e9, "Table 1 gamma2 (7.5): y2 gain up to T when eso_table1_gains", |p| p.eso.gamma2;
+    "k3", "1", 1e-6, 1e6, "reaching-law gain k3 of sig^alpha3(S) (rad/s2 per (rad/s)^alpha3, or N.m per (rad/s)^alpha3 in torque units; not in the paper)", |p| p.reaching.k3;
+    "k4", "1", 1e-6, 1e6, "reaching-law gain k4 of sig^alpha4(S) (units as k3; not in the paper)", |p| p.reaching.k4;
+    "k5", "1", 1e-6, 1e6, "reaching-law gain k5 of S (1/s, or N.m.s in torque units; not in the paper)", |p| p.reaching.k5;
+    "alpha3", "1", 1.001, 5.0, "reaching-law exponent alpha3 > 1 (Table 1: 11/5)", |p| p.reaching.a3;
+    "alpha4", "1", 0.001, 0.999, "reaching-law exponent 0 < alpha4 < 1 (Table 1: 11/19)", |p| p.reaching.a4;
+    "l1", "1/s", 1e-3, 1e6, "observer gain l1 of sig^a(omega - y1) in dy1/dt (not in the paper; 2 w_o)", |p| p.eso.l1;
+    "l2", "1/s2", 1e-3, 1e9, "observer gain l2 of sig^(2a-1)(omega - y1) in dy2/dt (not in the paper; w_o^2)", |p| p.eso.l2;
+    "zeta", "1", 1.001, 1.5, "observer exponent a > 1 while t <= T (Table 1: 1.01)", |p| p.eso.zeta;
+    "o1", "1", 0.501, 0.999, "observer exponent 0.5 < a < 1 after T (Table 1: 0.99)", |p| p.eso.o1;
+    "T", "s", 0.0, 1e6, "observer time switch T after the start time of the experiment: exponent zeta up to T, o1 after (not in the paper)", |p| p.eso.switch_time;
+    "beta1", "1/s", 1e-3, 1e6, "Table 1 beta1 (4): y1 gain after T when eso_table1_gains", |p| p.eso.beta1;
+    "beta2", "1/s2", 1e-3, 1e9, "Table 1 beta2 (2): y2 gain after T when eso_table1_gains", |p| p.eso.beta2;
+    "gamma2", "1/s2", 1e-3, 1e9, "Table 1 gamma2 (7.5): y2 gain up to T when eso_table1_gains", |p| p.eso.gamma2;
     "eta", "N.m/s", 0.0, 1e9, "Table 1 eta (15): switching gain eta sign(e) of dy2/dt (divided by J) when eso_table1_gains", |p| p.eso.eta;
     "eso_step", "s", 1e-6, 1.0, "internal RK4 step of the observer within a communication step", |p| p.eso_step;
     "sign_hysteresis", "1", 0.0, 0.5, "hysteresis half-width on q_e0 before the error quaternion's sign flips", |p| p.sign_hysteresis;
-    "smc.lambda", "1/s", 0.0, 1e6, "standard SMC surface slope lambda > 0 in s = omega_e + lambda q_v", |p| p.smc.lambda;
-    "smc.k", "1/s", 0.0, 1e6, "standard SMC linear reaching gain k > 0", |p| p.smc.k;
-    "smc.epsilon", "rad/s2", 0.0, 1e6, "standard SMC switching gain epsilon >= 0", |p| p.smc.epsilon;
-    "smc.Phi", "rad/s", 1e-12, 1e3, "standard SMC boundary layer Phi > 0 of sat(s/Phi)", |p| p.smc.boundary_layer;
+    "smc.lambda", "1/s", 1e-6, 1e6, "standard SMC surface slope lambda in s = omega_e + lambda q_v", |p| p.smc.lambda;
+    "smc.k", "1/s", 1e-6, 1e6, "standard SMC linear reaching gain k", |p| p.smc.k;
+    "smc.epsilon", "rad/s2", 0.0, 1e6, "standard SMC switching gain epsilon", |p| p.smc.epsilon;
+    "smc.Phi", "rad/s", 1e-12, 1e3, "standard SMC boundary layer Phi of sat(s/Phi)", |p| p.smc.boundary_layer;
     "pd.Kp[1]", "N.m", 0.0, 1e12, "PD gain Kp on q_v, x_B", |p| p.pd.kp.x;
     "pd.Kp[2]", "N.m", 0.0, 1e12, "PD gain Kp on q_v, y_B", |p| p.pd.kp.y;
     "pd.Kp[3]", "N.m", 0.0, 1e12, "PD gain Kp on q_v, z_B", |p| p.pd.kp.z;
     "pd.Kd[1]", "N.m.s", 0.0, 1e12, "PD gain Kd on omega_e, x_B", |p| p.pd.kd.x;
     "pd.Kd[2]", "N.m.s", 0.0, 1e12, "PD gain Kd on omega_e, y_B", |p| p.pd.kd.y;
     "pd.Kd[3]", "N.m.s", 0.0, 1e12, "PD gain Kd on omega_e, z_B", |p| p.pd.kd.z;
-    "torque_max[1]", "N.m", 0.0, UNBOUNDED, "torque limit about x_B (1e15: unbounded; the PWPF on-level)", |p| p.torque_max.x;
-    "torque_max[2]", "N.m", 0.0, UNBOUNDED, "torque limit about y_B (1e15: unbounded; the PWPF on-level)", |p| p.torque_max.y;
-    "torque_max[3]", "N.m", 0.0, UNBOUNDED, "torque limit about z_B (1e15: unbounded; the PWPF on-level)", |p| p.torque_max.z;
+    "torque_max[1]", "N.m", 0.0, UNBOUNDED, "torque limit about x_B (1e15: unbounded; the PWPF on-level, then < 1e15 and > 0 with pwpf.enabled)", |p| p.torque_max.x;
+    "torque_max[2]", "N.m", 0.0, UNBOUNDED, "torque limit about y_B (1e15: unbounded; the PWPF on-level, then < 1e15 and > 0 with pwpf.enabled)", |p| p.torque_max.y;
+    "torque_max[3]", "N.m", 0.0, UNBOUNDED, "torque limit about z_B (1e15: unbounded; the PWPF on-level, then < 1e15 and > 0 with pwpf.enabled)", |p| p.torque_max.z;
     "force_max[1]", "N", 0.0, UNBOUNDED, "force limit along x_I (1e15: unbounded)", |p| p.force_max.x;
     "force_max[2]", "N", 0.0, UNBOUNDED, "force limit along y_I (1e15: unbounded)", |p| p.force_max.y;
     "force_max[3]", "N", 0.0, UNBOUNDED, "force limit along z_I (1e15: unbounded)", |p| p.force_max.z;
-    "pwpf.Km", "1", 0.0, 1e3, "PWPF filter gain K_m > 0", |p| p.pwpf.gain;
-    "pwpf.tau", "s", 1e-6, 1e3, "PWPF filter time constant tau_m > 0", |p| p.pwpf.time_constant;
-    "pwpf.U_on", "1", 0.0, 1e3, "PWPF on threshold U_on > U_off", |p| p.pwpf.u_on;
-    "pwpf.U_off", "1", 0.0, 1e3, "PWPF off threshold 0 <= U_off < U_on", |p| p.pwpf.u_off;
+    "pwpf.Km", "1", 1e-6, 1e3, "PWPF filter gain K_m", |p| p.pwpf.gain;
+    "pwpf.tau", "s", 1e-6, 1e3, "PWPF filter time constant tau_m", |p| p.pwpf.time_constant;
+    "pwpf.U_on", "1", 0.0, 1e3, "PWPF on threshold U_on; with pwpf.enabled also > pwpf.U_off", |p| p.pwpf.u_on;
+    "pwpf.U_off", "1", 0.0, 1e3, "PWPF off threshold U_off; with pwpf.enabled also < pwpf.U_on", |p| p.pwpf.u_off;
     "pwpf.t_on_min", "s", 0.0, 10.0, "PWPF minimum on-time (minimum impulse bit = torque_max * t_on_min)", |p| p.pwpf.min_on_time;
-    "tow.t_start", "s", -1e9, 1e9, "start time of the tow (system.md: 10 s)", |p| p.tow.start_time;
+    "tow.t_start", "s", -1e9, 1e9, "start time of the tow after the start time of the experiment (system.md: 10 s)", |p| p.tow.start_time;
     "tow.duration", "s", 1e-6, 1e9, "time after tow.t_start at which the sustained tow has moved tow.distance", |p| p.tow.duration;
     "tow.distance", "m", -1e6, 1e6, "distance the sustained tow moves along tow.direction by tow.t_start + tow.duration", |p| p.tow.distance;
     "tow.ramp", "s", 1e-6, 1e9, "rise time of the tow acceleration from 0 to its held value (smoothstep)", |p| p.tow.ramp;
-    "tow.direction[1]", "1", -1.0, 1.0, "tow direction, x_I (normalised when used)", |p| p.tow.direction.x;
+    "tow.direction[1]", "1", -1.0, 1.0, "tow direction, x_I (normalised when used; not the zero vector jointly)", |p| p.tow.direction.x;
     "tow.direction[2]", "1", -1.0, 1.0, "tow direction, y_I", |p| p.tow.direction.y;
     "tow.direction[3]", "1", -1.0, 1.0, "tow direction, z_I", |p| p.tow.direction.z;
     "tow.r0[1]", "m", -1e9, 1e9, "reference position before the tow, x_I", |p| p.tow.origin.x;
@@ -302,62 +303,20 @@ fn strict(
 }
 
 impl ControllerParams {
-    /// Checks every parameter against its range and the strict inequalities of the laws.
+    /// Checks every parameter against its declared closed range (the strict inequalities of
+    /// the laws, such as alpha1 > 1 or 0.5 < o1 < 1, are inside these ranges), then the joint
+    /// constraints: |q_d| >= 0.5, a non-zero tow direction and, with the PWPF on, U_on > U_off
+    /// and finite positive torque limits.
     pub fn validate(&self) -> Result<(), ControlError> {
         for p in REAL_PARAMETERS {
             let v = (p.get)(self);
-            if !v.is_finite() || v < p.min || v > p.max {
-                return Err(ControlError::OutOfRange {
+            if !(v >= p.min && v <= p.max) {
+                return Err(ControlError::Invalid {
                     name: p.name,
-                    value: v,
-                    range: "its declared [min, max]",
+                    reason: format!("{v} is outside its range [{}, {}]", p.min, p.max),
                 });
             }
         }
-        let s = &self.surface;
-        strict("k1", s.k1, s.k1 > 0.0, "(0, 1e4]")?;
-        strict("k2", s.k2, s.k2 > 0.0, "(0, 1e4]")?;
-        strict("alpha1", s.a1, s.a1 > 1.0, "(1, 5]")?;
-        strict("alpha2", s.a2, s.a2 > 0.0 && s.a2 < 1.0, "(0, 1)")?;
-        strict("psi", s.psi, s.psi > 0.0 && s.psi < 1.0, "(0, 1)")?;
-        let r = &self.reaching;
-        strict("k3", r.k3, r.k3 > 0.0, "(0, 1e6]")?;
-        strict("k4", r.k4, r.k4 > 0.0, "(0, 1e6]")?;
-        strict("k5", r.k5, r.k5 > 0.0, "(0, 1e6]")?;
-        strict("alpha3", r.a3, r.a3 > 1.0, "(1, 5]")?;
-        strict("alpha4", r.a4, r.a4 > 0.0 && r.a4 < 1.0, "(0, 1)")?;
-        let e = &self.eso;
-        strict("l1", e.l1, e.l1 > 0.0, "(0, 1e6]")?;
-        strict("l2", e.l2, e.l2 > 0.0, "(0, 1e9]")?;
-        strict("zeta", e.zeta, e.zeta > 1.0, "(1, 1.5]")?;
-        strict("o1", e.o1, e.o1 > 0.5 && e.o1 < 1.0, "(0.5, 1)")?;
-        if e.gain_set == EsoGainSet::Table1 {
-            strict(
-                "beta1",
-                e.beta1,
-                e.beta1 > 0.0,
-                "(0, 1e6] with eso_table1_gains",
-            )?;
-            strict(
-                "beta2",
-                e.beta2,
-                e.beta2 > 0.0,
-                "(0, 1e9] with eso_table1_gains",
-            )?;
-            strict(
-                "gamma2",
-                e.gamma2,
-                e.gamma2 > 0.0,
-                "(0, 1e9] with eso_table1_gains",
-            )?;
-        }
-        strict(
-            "smc.lambda",
-            self.smc.lambda,
-            self.smc.lambda > 0.0,
-            "(0, 1e6]",
-        )?;
-        strict("smc.k", self.smc.k, self.smc.k > 0.0, "(0, 1e6]")?;
         if self.attitude_reference.norm() < 0.5 {
             return Err(ControlError::Invalid {
                 name: "q_d",
@@ -375,7 +334,6 @@ impl ControllerParams {
         }
         if self.pwpf.enabled {
             let w = &self.pwpf;
-            strict("pwpf.Km", w.gain, w.gain > 0.0, "(0, 1e3]")?;
             strict("pwpf.U_on", w.u_on, w.u_on > w.u_off, "(pwpf.U_off, 1e3]")?;
             for (i, name) in ["torque_max[1]", "torque_max[2]", "torque_max[3]"]
                 .iter()
@@ -438,14 +396,14 @@ mod tests {
         let mut p = ControllerParams::default();
         (real_parameter("alpha2").unwrap().set)(&mut p, 1.0);
         match p.validate() {
-            Err(ControlError::OutOfRange { name, .. }) => assert_eq!(name, "alpha2"),
+            Err(ControlError::Invalid { name, .. }) => assert_eq!(name, "alpha2"),
             other => panic!("expected alpha2 out of range, got {other:?}"),
         }
         let mut p = ControllerParams::default();
         (real_parameter("k5").unwrap().set)(&mut p, f64::NAN);
         assert!(matches!(
             p.validate(),
-            Err(ControlError::OutOfRange { name: "k5", .. })
+            Err(ControlError::Invalid { name: "k5", .. })
         ));
         let mut p = ControllerParams::default();
         p.pwpf.enabled = true;
