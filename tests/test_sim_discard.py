@@ -76,7 +76,7 @@ def test_a_real_plant_discard_carries_the_plant_s_reason_and_its_state(plant_fmu
     just before that step is saved, and a fresh instance restored from it discards the same
     step again (the offline replay of a discard)."""
     failing = {
-        "solver.newton_tol": 1e-300,
+        "solver.newton_tol": 1e-15,
         "solver.max_newton_iter": 1,
         "solver.max_step_halvings": 0,
     }

@@ -14,8 +14,14 @@
 //!   Tunable (settable between steps): the solver's step, tolerance, iteration and halving
 //!   limits, `net.rayleigh_beta` and the sequence timing, all read by the plant at each step;
 //!   everything structural (mesh, shapes, materials, masses) is fixed.
-//! - `fmi2DoStep(t, h)` is [`Plant::step_to`]`(t + h)`; a [`PlantError::Discard`] is
-//!   `fmi2Discard` with the plant's last good time. FMU state: `Clone`, and for serialisation
+//! - Time: the plant integrates the time since `fmi2SetupExperiment`'s start time t0, so
+//!   `fmi2DoStep(t, h)` is [`Plant::step_to`]`(t + h - t0)` and every schedule parameter
+//!   counts from the start. A step needing more than [`MAX_INTERNAL_STEPS_PER_CALL`] internal
+//!   steps is `fmi2Discard` before any work; a [`PlantError::Discard`] is `fmi2Discard` with
+//!   the plant's last good time.
+//! - Ranges: every parameter and input declares the closed range it accepts (`min`, `max`,
+//!   and the same in its description); the layer refuses a value outside at `fmi2SetReal`
+//!   naming the variable; joint constraints are checked at `fmi2ExitInitializationMode`. FMU state: `Clone`, and for serialisation
 //!   the parameters followed by the plant's own bytes ([`Plant::write_state`]).
 
 use std::cell::{Cell, OnceCell};
@@ -28,7 +34,8 @@ use netpocket_fmi::{
 };
 
 use crate::capture::params::{
-    ContactDampingModel, ParamError, PlantParams, TargetShape, VtkParams,
+    ContactDampingModel, ParamError, PlantParams, TargetShape, VtkParams, MAX_NEWTON_ITER,
+    MAX_N_ALONG, MAX_N_AROUND, MAX_SOLVER_STEP, MIN_SOLVER_STEP,
 };
 use crate::capture::state_bytes;
 use crate::plant::{Energies, Plant, PlantError};
@@ -53,6 +60,16 @@ pub mod vr {
     /// String `vtk_dir`.
     pub const VTK_DIR: u32 = 0;
 }
+
+/// Bound of the inputs `torque[1..3]` (N m) and `force[1..3]` (N): 1e6, three orders of
+/// magnitude beyond the commands of the scenarios on a 1210 kg spacecraft (an input beyond
+/// it is refused at fmi2SetReal naming it, rather than failing Newton later).
+pub const MAX_INPUT: f64 = 1e6;
+
+/// Most internal steps one `fmi2DoStep` takes: 4,000 (20 s, the whole scenario, at the
+/// default 5 ms step). A communication step that needs more is discarded before any work, so
+/// that every call returns within a bounded time whatever step the importer asks for.
+pub const MAX_INTERNAL_STEPS_PER_CALL: f64 = 4000.0;
 
 /// Accepted deviation of |q| from 1 for `sc.q0` and `target.q0` (then normalised).
 pub const QUATERNION_NORM_TOLERANCE: f64 = 1e-3;
@@ -248,58 +265,56 @@ macro_rules! real {
     }};
 }
 
-const INF: f64 = f64::INFINITY;
-
 /// Every Real parameter, in value-reference order (defaults from [`PlantParams::default`]).
 pub static REAL_PARAMETERS: &[RealParameter] = &[
-    real!("sc.mass", "kg", 0.0, INF, false, "spacecraft mass (paper: 1210 kg)", scalar plant.spacecraft.mass),
-    real!("sc.inertia", "kg.m2", 0.0, INF, false, "spacecraft principal moments of inertia about its body axes (paper: 4282, 12736, 14498 kg m2)", array plant.spacecraft.inertia),
-    real!("sc.half_extents", "m", 0.0, INF, false, "half-extents of the box drawn for the spacecraft in the VTK output (visual only)", array plant.spacecraft.half_extents),
-    real!("sc.q0", "", -1.001, 1.001, false, "initial spacecraft attitude quaternion (Hamilton, scalar first, body to inertial; |q| within 1e-3 of 1, normalised); the rods and the net turn with it", array sc_q0),
-    real!("sc.r0", "m", -INF, INF, false, "initial spacecraft position, inertial; the rods and the net move with it", array sc_r0),
-    real!("sc.v0", "m/s", -INF, INF, false, "initial spacecraft velocity, inertial; the net moves rigidly with it", array sc_v0),
-    real!("sc.w0", "rad/s", -INF, INF, false, "initial spacecraft body rates; the net turns rigidly with it", array sc_w0),
-    real!("ring.side", "m", 0.0, INF, false, "side a of the regular octagonal root ring = width of one net module (5.78 m)", scalar plant.rods.ring_side),
-    real!("ring.y_root", "m", -INF, INF, false, "distance of the root ring plane from the spacecraft centre of mass along -y (the front face)", scalar plant.rods.y_root),
-    real!("rod.length", "m", 0.0, INF, false, "rod length L = depth of a net module (12 m)", scalar plant.rods.rod_length),
-    real!("rod.r_tip_closed", "m", 0.0, INF, false, "radius of the rod tips at full closure", scalar plant.rods.r_tip_closed),
-    real!("rod.t_close", "s", 0.0, INF, false, "closing duration t_close of the rods' quintic profile", scalar plant.rods.t_close),
-    real!("sequence.t_tow_start", "s", 0.0, INF, true, "start of the tow phase (phase = 1 from then on)", scalar plant.sequence.t_tow_start),
-    real!("net.thread_diameter", "m", 0.0, INF, false, "thread diameter d of the net", scalar plant.net.thread_diameter),
-    real!("net.mesh_spacing", "m", 0.0, INF, false, "spacing s between the threads of the net", scalar plant.net.mesh_spacing),
-    real!("net.youngs_modulus", "Pa", 0.0, INF, false, "Young's modulus E of the thread (Kevlar 49: 124 GPa)", scalar plant.net.youngs_modulus),
-    real!("net.density", "kg/m3", 0.0, INF, false, "density of the thread (Kevlar 49: 1440 kg/m3)", scalar plant.net.density),
+    real!("sc.mass", "kg", 1.0, 1e6, false, "spacecraft mass (paper: 1210 kg)", scalar plant.spacecraft.mass),
+    real!("sc.inertia", "kg.m2", 1e-2, 1e8, false, "spacecraft principal moments of inertia about its body axes (paper: 4282, 12736, 14498 kg m2); jointly none may exceed the sum of the other two", array plant.spacecraft.inertia),
+    real!("sc.half_extents", "m", 1e-3, 100.0, false, "half-extents of the box drawn for the spacecraft in the VTK output (visual only)", array plant.spacecraft.half_extents),
+    real!("sc.q0", "", -1.001, 1.001, false, "initial spacecraft attitude quaternion (Hamilton, scalar first, body to inertial; jointly |q| within 1e-3 of 1; normalised); the rods and the net turn with it", array sc_q0),
+    real!("sc.r0", "m", -1e5, 1e5, false, "initial spacecraft position, inertial; the rods and the net move with it", array sc_r0),
+    real!("sc.v0", "m/s", -1e3, 1e3, false, "initial spacecraft velocity, inertial; the net moves rigidly with it", array sc_v0),
+    real!("sc.w0", "rad/s", -1.0, 1.0, false, "initial spacecraft body rates; the net turns rigidly with it", array sc_w0),
+    real!("ring.side", "m", 0.5, 50.0, false, "side a of the regular octagonal root ring = width of one net module (5.78 m); jointly the ring must hold the target and the rods reach rod.r_tip_closed", scalar plant.rods.ring_side),
+    real!("ring.y_root", "m", -20.0, 20.0, false, "distance of the root ring plane from the spacecraft centre of mass along -y (the front face)", scalar plant.rods.y_root),
+    real!("rod.length", "m", 1.0, 100.0, false, "rod length L = depth of a net module (12 m); jointly the rods must reach rod.r_tip_closed and the closed pocket be deeper than the target", scalar plant.rods.rod_length),
+    real!("rod.r_tip_closed", "m", 0.0, 50.0, false, "radius of the rod tips at full closure; jointly at most the ring circumradius and within rod.length of it", scalar plant.rods.r_tip_closed),
+    real!("rod.t_close", "s", 0.1, 1e4, false, "closing duration t_close of the rods' quintic profile, which starts at the start time of the experiment", scalar plant.rods.t_close),
+    real!("sequence.t_tow_start", "s", 0.0, 1e6, true, "start of the tow phase after the start time of the experiment (phase = 1 from then on)", scalar plant.sequence.t_tow_start),
+    real!("net.thread_diameter", "m", 1e-5, 0.1, false, "thread diameter d of the net; jointly below net.mesh_spacing", scalar plant.net.thread_diameter),
+    real!("net.mesh_spacing", "m", 1e-3, 1.0, false, "spacing s between the threads of the net", scalar plant.net.mesh_spacing),
+    real!("net.youngs_modulus", "Pa", 1e6, 1e12, false, "Young's modulus E of the thread (Kevlar 49: 124 GPa)", scalar plant.net.youngs_modulus),
+    real!("net.density", "kg/m3", 10.0, 1e5, false, "density of the thread (Kevlar 49: 1440 kg/m3)", scalar plant.net.density),
     real!("net.shear_fraction", "", 0.0, 1.0, false, "in-plane shear stiffness of the equivalent plate as a fraction of A11", scalar plant.net.shear_fraction),
     real!("net.compression_fraction", "", 0.0, 1.0, false, "compressive stiffness as a fraction of the tensile one (regularisation of the tension-only threads)", scalar plant.net.compression_fraction),
-    real!("net.buckling_load", "N/m", 0.0, INF, false, "buckling load per unit width N_b at which the compressive resultant of the threads saturates (N = -N_b tanh(c A11 |eps| / N_b))", scalar plant.net.buckling_load),
-    real!("net.slack_band", "", 0.0, INF, false, "strain band over which the tension-only law switches smoothly (regularisation)", scalar plant.net.slack_band),
-    real!("net.rayleigh_beta", "s", 0.0, INF, true, "stiffness-proportional (Rayleigh beta) damping of the net", scalar plant.net.rayleigh_beta),
-    real!("contact.stiffness", "", 0.0, INF, false, "contact stiffness K_c per contact point, N/m^n (6e6: 1 kN at 3 mm)", scalar plant.contact.stiffness),
-    real!("contact.exponent", "", 1.0, 3.0, false, "contact force exponent n (1.5: Hertz)", scalar plant.contact.exponent),
-    real!("contact.restitution", "", 0.0, 1.0, false, "coefficient of restitution e, in (0, 1]", scalar plant.contact.restitution),
-    real!("contact.friction", "", 0.0, INF, false, "Coulomb friction coefficient mu", scalar plant.contact.friction),
-    real!("contact.stick_speed", "m/s", 0.0, INF, false, "friction regularisation (stick) speed v_s", scalar plant.contact.stick_speed),
-    real!("target.radius", "m", 0.0, INF, false, "target radius (sphere, cylinder); the default sphere is the hollow shell of 400 kg and 1210 kg m2", scalar target_radius),
-    real!("target.half_extents", "m", 0.0, INF, false, "target box half-extents along its body axes (target.shape = 1)", array target_half_extents),
-    real!("target.half_height", "m", 0.0, INF, false, "target cylinder half-height along its body y axis (target.shape = 2)", scalar target_half_height),
-    real!("target.mass", "kg", 0.0, INF, false, "target mass (paper: 400 kg)", scalar plant.target.mass),
-    real!("target.inertia", "kg.m2", 0.0, INF, false, "target principal moments of inertia about its body axes (paper: 1210 kg m2 each)", array plant.target.inertia),
+    real!("net.buckling_load", "N/m", 1e-6, 1e30, false, "buckling load per unit width N_b at which the compressive resultant of the threads saturates (N = -N_b tanh(c A11 |eps| / N_b))", scalar plant.net.buckling_load),
+    real!("net.slack_band", "", 0.0, 0.1, false, "strain band over which the tension-only law switches smoothly (regularisation)", scalar plant.net.slack_band),
+    real!("net.rayleigh_beta", "s", 0.0, 1.0, true, "stiffness-proportional (Rayleigh beta) damping of the net", scalar plant.net.rayleigh_beta),
+    real!("contact.stiffness", "", 1e3, 1e10, false, "contact stiffness K_c per contact point, N/m^n (6e6: 1 kN at 3 mm)", scalar plant.contact.stiffness),
+    real!("contact.exponent", "", 1.5, 1.5, false, "contact force exponent n: the contact law is Hertz's, n = 1.5 only", scalar plant.contact.exponent),
+    real!("contact.restitution", "", 0.01, 1.0, false, "coefficient of restitution e", scalar plant.contact.restitution),
+    real!("contact.friction", "", 0.0, 10.0, false, "Coulomb friction coefficient mu", scalar plant.contact.friction),
+    real!("contact.stick_speed", "m/s", 1e-6, 1.0, false, "friction regularisation (stick) speed v_s", scalar plant.contact.stick_speed),
+    real!("target.radius", "m", 0.01, 40.0, false, "target radius (sphere, cylinder); the default sphere is the hollow shell of 400 kg and 1210 kg m2; jointly the target's bounding sphere must fit inside the root ring and the closed pocket", scalar target_radius),
+    real!("target.half_extents", "m", 0.01, 40.0, false, "target box half-extents along its body axes (target.shape = 1); jointly the box must fit the pocket as target.radius does", array target_half_extents),
+    real!("target.half_height", "m", 0.01, 40.0, false, "target cylinder half-height along its body y axis (target.shape = 2); jointly the cylinder must fit the pocket as target.radius does", scalar target_half_height),
+    real!("target.mass", "kg", 0.1, 1e6, false, "target mass (paper: 400 kg)", scalar plant.target.mass),
+    real!("target.inertia", "kg.m2", 1e-3, 1e8, false, "target principal moments of inertia about its body axes (paper: 1210 kg m2 each); jointly none may exceed the sum of the other two", array plant.target.inertia),
     real!("target.q0", "", -1.001, 1.001, false, "initial target attitude quaternion (Hamilton, scalar first, body to inertial; |q| within 1e-3 of 1, normalised)", array target_q0),
-    real!("target.r0", "m", -INF, INF, false, "initial position of the target centre, inertial", array plant.target.r0),
-    real!("target.v0", "m/s", -INF, INF, false, "initial target velocity, inertial (escape scenario: 0, -0.005, 0)", array plant.target.v0),
-    real!("target.w0", "rad/s", -INF, INF, false, "initial target body rates (spin scenario: 0, 2 deg/s, 0)", array plant.target.w0),
-    real!("winch.hold_tension", "N", 1e-9, INF, false, "tension each torque-controlled winch holds on its cord once reeled in", scalar plant.winch.hold_tension),
-    real!("winch.t_start", "s", 0.0, INF, false, "time the winches start reeling in their cords", scalar plant.winch.t_start),
-    real!("winch.ramp", "s", 1e-9, INF, false, "rise time of the cord tension from 0 to winch.hold_tension (smoothstep)", scalar plant.winch.ramp),
-    real!("torque_est.gain_error", "", -1.0, INF, false, "relative gain error g of contact.torque_est per body axis (> -1; 0.1 reads 10 % high)", array plant.torque_estimate.gain_error),
-    real!("torque_est.bias", "N.m", -INF, INF, false, "bias b of contact.torque_est per body axis", array plant.torque_estimate.bias),
-    real!("torque_est.noise_std", "N.m", 0.0, INF, false, "standard deviation of the white noise on contact.torque_est per body axis (one draw per internal step)", array plant.torque_estimate.noise_std),
-    real!("torque_est.delay", "s", 0.0, INF, false, "delay of contact.torque_est (sample and hold)", scalar plant.torque_estimate.delay),
-    real!("solver.step", "s", 0.0, 0.1, true, "internal step h of the coupled implicit integrator (the last one of a communication step is shortened to land on it)", scalar plant.solver.step),
+    real!("target.r0", "m", -1e5, 1e5, false, "initial position of the target centre, inertial", array plant.target.r0),
+    real!("target.v0", "m/s", -1e3, 1e3, false, "initial target velocity, inertial (escape scenario: 0, -0.005, 0)", array plant.target.v0),
+    real!("target.w0", "rad/s", -1.0, 1.0, false, "initial target body rates (spin scenario: 0, 2 deg/s, 0)", array plant.target.w0),
+    real!("winch.hold_tension", "N", 1e-3, 1e5, false, "tension each torque-controlled winch holds on its cord once reeled in", scalar plant.winch.hold_tension),
+    real!("winch.t_start", "s", 0.0, 1e6, false, "time after the start time of the experiment at which the winches start reeling in their cords", scalar plant.winch.t_start),
+    real!("winch.ramp", "s", 1e-3, 1e4, false, "rise time of the cord tension from 0 to winch.hold_tension (smoothstep)", scalar plant.winch.ramp),
+    real!("torque_est.gain_error", "", -0.99, 100.0, false, "relative gain error g of contact.torque_est per body axis (0.1 reads 10 % high; a gain 1 + g <= 0 would flip the estimate)", array plant.torque_estimate.gain_error),
+    real!("torque_est.bias", "N.m", -1e6, 1e6, false, "bias b of contact.torque_est per body axis", array plant.torque_estimate.bias),
+    real!("torque_est.noise_std", "N.m", 0.0, 1e6, false, "standard deviation of the white noise on contact.torque_est per body axis (one draw per internal step)", array plant.torque_estimate.noise_std),
+    real!("torque_est.delay", "s", 0.0, 100.0, false, "delay of contact.torque_est (sample and hold)", scalar plant.torque_estimate.delay),
+    real!("solver.step", "s", MIN_SOLVER_STEP, MAX_SOLVER_STEP, true, "internal step h of the coupled implicit integrator (the last one of a communication step is shortened to land on it)", scalar plant.solver.step),
     real!("solver.rho_inf", "", 0.0, 1.0, false, "spectral radius at infinite frequency rho_inf of the theta-method (theta = 1 / (1 + rho_inf); 1 = midpoint rule)", scalar plant.solver.rho_inf),
-    real!("solver.newton_tol", "", 0.0, INF, true, "Newton tolerance on the scaled residual", scalar plant.solver.newton_tol),
-    real!("solver.newton_dx_tol", "m", 0.0, INF, true, "Newton increment tolerance: the last correction may move no point of the net by more than this (rad for the bodies' rotations)", scalar plant.solver.newton_dx_tol),
-    real!("vtk_interval", "s", 0.0, INF, false, "interval between ParaView frames written to vtk_dir", scalar plant.vtk.interval),
+    real!("solver.newton_tol", "", 1e-15, 1e-2, true, "Newton tolerance on the scaled residual", scalar plant.solver.newton_tol),
+    real!("solver.newton_dx_tol", "m", 1e-15, 1.0, true, "Newton increment tolerance: the last correction may move no point of the net by more than this (rad for the bodies' rotations)", scalar plant.solver.newton_dx_tol),
+    real!("vtk_interval", "s", 0.0, 1e4, false, "interval between ParaView frames written to vtk_dir (jointly > 0 when vtk_dir is set)", scalar plant.vtk.interval),
 ];
 
 /// An Integer parameter: name, bounds, variability, accessors.
@@ -333,7 +348,7 @@ pub static INTEGER_PARAMETERS: &[IntegerParameter] = &[
     IntegerParameter {
         name: "net.n_around",
         min: 1,
-        max: 200,
+        max: MAX_N_AROUND as i32,
         tunable: false,
         description: "net elements around each module (between two rods): 6 for 1 m elements (the default: the coarsest mesh that captures), 3 for 2 m",
         get: |s| saturate(s.plant.net.n_around),
@@ -345,7 +360,7 @@ pub static INTEGER_PARAMETERS: &[IntegerParameter] = &[
     IntegerParameter {
         name: "net.n_along",
         min: 1,
-        max: 400,
+        max: MAX_N_ALONG as i32,
         tunable: false,
         description: "net elements along each module (hinge to mouth): 12 for 1 m elements (the default), 6 for 2 m",
         get: |s| saturate(s.plant.net.n_along),
@@ -406,7 +421,7 @@ pub static INTEGER_PARAMETERS: &[IntegerParameter] = &[
     IntegerParameter {
         name: "solver.max_newton_iter",
         min: 1,
-        max: 100_000,
+        max: MAX_NEWTON_ITER as i32,
         tunable: true,
         description: "Newton iterations before an internal step counts as failed (and is retried halved)",
         get: |s| saturate(s.plant.solver.max_newton_iter),
@@ -544,32 +559,32 @@ pub static INTEGER_OUTPUTS: &[IntegerOutput] = &[
     },
     IntegerOutput {
         name: "solver.newton_iterations",
-        description: "Newton iterations since t = 0 (cumulative)",
+        description: "Newton iterations since the start (cumulative)",
         value: |p| saturate64(p.stats().newton_iterations),
     },
     IntegerOutput {
         name: "solver.factorizations",
-        description: "LU factorisations of the Newton matrix since t = 0 (cumulative)",
+        description: "LU factorisations of the Newton matrix since the start (cumulative)",
         value: |p| saturate64(p.stats().factorisations),
     },
     IntegerOutput {
         name: "solver.step_retries",
-        description: "failed internal steps retried with a halved step since t = 0 (cumulative)",
+        description: "failed internal steps retried with a halved step since the start (cumulative)",
         value: |p| saturate64(p.stats().retries),
     },
     IntegerOutput {
         name: "solver.rejected_iterations",
-        description: "Newton iterations spent in failed step attempts since t = 0, discarded with them (cumulative; not in solver.newton_iterations)",
+        description: "Newton iterations spent in failed step attempts since the start, discarded with them (cumulative; not in solver.newton_iterations)",
         value: |p| saturate64(p.stats().rejected_iterations),
     },
     IntegerOutput {
         name: "solver.rejected_factorizations",
-        description: "LU factorisations spent in failed step attempts since t = 0 (cumulative; not in solver.factorizations)",
+        description: "LU factorisations spent in failed step attempts since the start (cumulative; not in solver.factorizations)",
         value: |p| saturate64(p.stats().rejected_factorisations),
     },
     IntegerOutput {
         name: "solver.steps",
-        description: "internal steps completed since t = 0 (cumulative)",
+        description: "internal steps completed since the start (cumulative)",
         value: |p| saturate64(p.stats().steps),
     },
 ];
@@ -610,7 +625,7 @@ fn real_output_slots() -> &'static [(usize, usize)] {
 fn build_description() -> ModelDescription {
     let d = Settings::default();
     let mut b = ModelDescription::builder("NetPocket", "NetPocket")
-        .description("NetPocket plant: the spacecraft with eight closing rods, the ANCF net pocket hung from its root ring and rods, the optional winch line, the target rigid body and Hertz-type net-target contact with friction, advanced by one coupled implicit step; 0-t_close capture, then tow")
+        .description("NetPocket plant: the spacecraft with eight closing rods, the ANCF net pocket hung from its root ring and rods, the optional winch line, the target rigid body and Hertz-type net-target contact with friction, advanced by one coupled implicit step; capture from the start time of the experiment over rod.t_close, then tow; every schedule time counts from the start time")
         .default_experiment(0.0, 20.0, 0.01)
         .unit(Unit::si("N.s", [1, 1, -1, 0, 0, 0, 0, 0]))
         .unit(Unit::si("N.m.s", [1, 2, -1, 0, 0, 0, 0, 0]));
@@ -629,13 +644,12 @@ fn build_description() -> ModelDescription {
         ),
     ] {
         for (i, n) in components(name, 3).iter().enumerate() {
-            b = b.variable(ScalarVariable::real_input(
-                n,
-                base + i as u32,
-                0.0,
-                unit,
-                desc,
-            ));
+            b = b.variable(
+                ScalarVariable::real_input(n, base + i as u32, 0.0, unit, desc)
+                    .min(-MAX_INPUT)
+                    .max(MAX_INPUT)
+                    .range_in_description(),
+            );
         }
     }
     let mut k = 0u32;
@@ -676,6 +690,7 @@ fn build_description() -> ModelDescription {
             if p.max.is_finite() {
                 v = v.max(p.max);
             }
+            v = v.range_in_description();
             if p.tunable {
                 v = v.tunable();
             }
@@ -691,7 +706,8 @@ fn build_description() -> ModelDescription {
             p.description,
         )
         .min(p.min as f64)
-        .max(p.max as f64);
+        .max(p.max as f64)
+        .range_in_description();
         if p.tunable {
             v = v.tunable();
         }
@@ -730,6 +746,12 @@ pub struct NetPocket {
     preview: OnceCell<Result<Box<Plant>, String>>,
     /// Energies and momenta of the current state.
     derived: Cell<Option<Derived>>,
+    /// `fmi2SetupExperiment`'s start time t0 (s). The plant integrates the time since the
+    /// start, `t - t0`, from 0: its schedules (rod closure, winch start, tow phase, the
+    /// estimate's delay, ParaView frames) count from the start, as the paper's scenario
+    /// times count from the capture start, and a run started at any t0 takes the internal
+    /// steps of one started at 0.
+    start_time: f64,
 }
 
 impl NetPocket {
@@ -817,6 +839,7 @@ impl Model for NetPocket {
             plant: None,
             preview: OnceCell::new(),
             derived: Cell::new(None),
+            start_time: 0.0,
         })
     }
 
@@ -933,6 +956,16 @@ impl Model for NetPocket {
         }
     }
 
+    fn setup_experiment(
+        &mut self,
+        start_time: f64,
+        _stop: Option<f64>,
+        _tolerance: Option<f64>,
+    ) -> Result<(), String> {
+        self.start_time = start_time;
+        Ok(())
+    }
+
     fn exit_initialization(&mut self) -> Result<(), String> {
         let plant = self.settings.build_plant(true)?;
         self.plant = Some(plant);
@@ -950,11 +983,25 @@ impl Model for NetPocket {
         if let Err(e) = plant.set_inputs(Vector3::from(self.force), Vector3::from(self.torque)) {
             return StepOutcome::Error(format!("input {}: {}", e.variable, e.reason));
         }
-        match plant.step_to(t + h) {
+        // The plant's time is the time since the start; the end of the step in it.
+        let t0 = self.start_time;
+        let end = (t + h) - t0;
+        let step = plant.params.solver.step;
+        let internal = (end - plant.time()) / step;
+        if internal > MAX_INTERNAL_STEPS_PER_CALL {
+            return StepOutcome::Discard {
+                reason: format!(
+                    "communicationStepSize {h} s needs {internal:.3e} internal steps of solver.step = {step} s, more than the {MAX_INTERNAL_STEPS_PER_CALL} one fmi2DoStep takes; use communication steps of at most {} s",
+                    MAX_INTERNAL_STEPS_PER_CALL * step
+                ),
+                last_successful_time: t,
+            };
+        }
+        match plant.step_to(end) {
             Ok(()) => StepOutcome::Completed,
             Err(PlantError::Discard(reason)) => StepOutcome::Discard {
                 reason,
-                last_successful_time: plant.time(),
+                last_successful_time: t0 + plant.time(),
             },
             Err(e @ PlantError::Param(_)) => StepOutcome::Error(e.to_string()),
         }
@@ -971,6 +1018,7 @@ impl Model for NetPocket {
         w.str(&self.settings.plant.vtk.dir);
         w.f64_slice(&self.torque);
         w.f64_slice(&self.force);
+        w.f64(self.start_time);
         w.bool(self.plant.is_some());
         if let Some(p) = &self.plant {
             let mut pw = state_bytes::StateWriter::default();
@@ -994,6 +1042,7 @@ impl Model for NetPocket {
         let mut force = [0.0; 3];
         r.f64_into(&mut torque, "torque")?;
         r.f64_into(&mut force, "force")?;
+        let start_time = r.f64("start time")?;
         let plant = if r.bool("plant present")? {
             let bytes = r.bytes("plant state")?;
             // Same structure as the live plant: restore into it (tunables from the state),
@@ -1014,6 +1063,7 @@ impl Model for NetPocket {
         self.settings = s;
         self.torque = torque;
         self.force = force;
+        self.start_time = start_time;
         self.plant = plant;
         self.parameters_changed();
         Ok(())

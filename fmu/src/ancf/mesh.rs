@@ -139,7 +139,32 @@ impl Mesh {
 
     /// The octagonal pocket of `system.md`; see [`PocketGeometry`].
     pub fn pocket(geometry: &PocketGeometry) -> Result<Self, AncfError> {
-        geometry.build()
+        positive("element_size", geometry.element_size)?;
+        if geometry.element_size > geometry.side.min(geometry.depth) {
+            return Err(AncfError::invalid(
+                "element_size",
+                "must not exceed the module side and depth",
+            ));
+        }
+        let (nu, nv) = geometry.divisions();
+        geometry.build(nu, nv)
+    }
+
+    /// The pocket of `geometry` with `nu` elements around and `nv` along each module (each at
+    /// least 1), whatever `geometry.element_size`: rectangular elements of
+    /// `side / nu` x `depth / nv`.
+    pub fn pocket_divided(
+        geometry: &PocketGeometry,
+        nu: usize,
+        nv: usize,
+    ) -> Result<Self, AncfError> {
+        if nu == 0 || nv == 0 {
+            return Err(AncfError::invalid(
+                "divisions",
+                format!("{nu} x {nv} elements per module: need at least 1 x 1"),
+            ));
+        }
+        geometry.build(nu, nv)
     }
 
     /// Number of nodes.
@@ -268,20 +293,12 @@ impl PocketGeometry {
         std::f64::consts::PI / 8.0 * (1.0 + 2.0 * k as f64)
     }
 
-    fn build(&self) -> Result<Mesh, AncfError> {
+    fn build(&self, nu: usize, nv: usize) -> Result<Mesh, AncfError> {
         positive("side", self.side)?;
         positive("depth", self.depth)?;
         if !self.root_offset.is_finite() {
             return Err(AncfError::invalid("root_offset", "must be finite"));
         }
-        positive("element_size", self.element_size)?;
-        if self.element_size > self.side.min(self.depth) {
-            return Err(AncfError::invalid(
-                "element_size",
-                "must not exceed the module side and depth",
-            ));
-        }
-        let (nu, nv) = self.divisions();
         if 8 * nu * (nv + 1) > 2_000_000 {
             return Err(AncfError::invalid(
                 "element_size",

@@ -311,6 +311,20 @@ impl Default for TargetParams {
     }
 }
 
+/// Smallest `solver.step` (s): 1 us, a thousandth of the net's fastest membrane time scale
+/// (a 6.6 km/s wave crosses a 0.25 m element in 38 us). Smaller steps only cost work; a step
+/// near the f64 resolution of the time (5e-324 was once accepted) makes no progress.
+pub const MIN_SOLVER_STEP: f64 = 1e-6;
+/// Largest `solver.step` (s): longer steps are too coarse for the net dynamics.
+pub const MAX_SOLVER_STEP: f64 = 0.1;
+/// Largest `net.n_around`: 0.24 m elements across the 5.78 m module, finer than the finest
+/// mesh studied (0.5 m, docs/convergence_escape.md).
+pub const MAX_N_AROUND: usize = 24;
+/// Largest `net.n_along`: 0.25 m elements along the 12 m module.
+pub const MAX_N_ALONG: usize = 48;
+/// Largest `solver.max_newton_iter`: bounds the residual evaluations of one step attempt.
+pub const MAX_NEWTON_ITER: usize = 1000;
+
 /// Largest `solver.anderson_depth`: deeper histories only cost least-squares work (each
 /// difference is a column of an `n x depth` QR factorisation per iteration).
 pub const MAX_ANDERSON_DEPTH: usize = 50;
@@ -441,26 +455,24 @@ impl PlantParams {
         }
         self.sequence.validate()?;
         let n = &self.net;
-        if n.n_around == 0 {
-            return Err(ParamError::new(
-                "net.n_around",
-                "zero mesh cells around a module",
-            ));
-        }
-        if n.n_along == 0 {
-            return Err(ParamError::new(
-                "net.n_along",
-                "zero mesh cells along a module",
-            ));
-        }
-        if n.n_around > 200 || n.n_along > 400 {
-            return Err(ParamError::new(
-                "net.n_around",
-                format!(
-                    "{} x {} cells per module is beyond the 200 x 400 this plant is sized for",
-                    n.n_around, n.n_along
-                ),
-            ));
+        for (name, count, max, what) in [
+            ("net.n_around", n.n_around, MAX_N_AROUND, "around"),
+            ("net.n_along", n.n_along, MAX_N_ALONG, "along"),
+        ] {
+            if count == 0 {
+                return Err(ParamError::new(
+                    name,
+                    format!("zero mesh cells {what} a module"),
+                ));
+            }
+            if count > max {
+                return Err(ParamError::new(
+                    name,
+                    format!(
+                        "{count} cells {what} a module is beyond the {max} this plant is sized for"
+                    ),
+                ));
+            }
         }
         ParamError::positive("net.thread_diameter", n.thread_diameter)?;
         ParamError::positive("net.mesh_spacing", n.mesh_spacing)?;
@@ -540,18 +552,23 @@ impl PlantParams {
         self.winch.validate()?;
         self.torque_estimate.validate()?;
         let s = &self.solver;
-        ParamError::positive("solver.step", s.step)?;
-        if s.step > 0.1 {
+        if !(MIN_SOLVER_STEP..=MAX_SOLVER_STEP).contains(&s.step) {
             return Err(ParamError::new(
                 "solver.step",
-                format!("{} s is too long for the net dynamics (max 0.1 s)", s.step),
+                format!(
+                    "must lie in [{MIN_SOLVER_STEP}, {MAX_SOLVER_STEP}] s (shorter steps make no progress, longer ones are too coarse for the net dynamics), got {}",
+                    s.step
+                ),
             ));
         }
         ParamError::in_range("solver.rho_inf", s.rho_inf, 0.0, 1.0)?;
         ParamError::positive("solver.newton_tol", s.newton_tol)?;
         ParamError::positive("solver.newton_dx_tol", s.newton_dx_tol)?;
-        if s.max_newton_iter == 0 {
-            return Err(ParamError::new("solver.max_newton_iter", "must be >= 1"));
+        if s.max_newton_iter == 0 || s.max_newton_iter > MAX_NEWTON_ITER {
+            return Err(ParamError::new(
+                "solver.max_newton_iter",
+                format!("must be 1 to {MAX_NEWTON_ITER}, got {}", s.max_newton_iter),
+            ));
         }
         if s.max_step_halvings > 30 {
             return Err(ParamError::new(

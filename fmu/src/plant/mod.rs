@@ -401,6 +401,17 @@ struct SlotMap {
     g: SMatrix<f64, 3, 6>,
 }
 
+/// Shortest internal step a halving may reach (s): 1 ns, or 1024 units in the last place of
+/// the time at `t_end` (so that the step moves the time by at least 1024 representable
+/// values). A shorter step makes no progress worth its work: the step is discarded instead.
+pub const MIN_INTERNAL_STEP: f64 = 1e-9;
+
+/// The internal-step floor at the end time `t_end` (s), see [`MIN_INTERNAL_STEP`].
+pub fn internal_step_floor(t_end: f64) -> f64 {
+    let a = t_end.abs();
+    MIN_INTERNAL_STEP.max(1024.0 * (a.next_up() - a))
+}
+
 fn param_err(variable: &str, reason: impl std::fmt::Display) -> PlantError {
     PlantError::Param(ParamError::new(variable, reason.to_string()))
 }
@@ -420,17 +431,8 @@ impl Plant {
             element_size: (p.rods.ring_side / n.n_around as f64)
                 .max(p.rods.rod_length / n.n_along as f64),
         };
-        let mesh = Mesh::pocket(&geometry).map_err(|e| param_err("net.n_around", e))?;
-        let (nu, nv) = geometry.divisions();
-        if (nu, nv) != (n.n_around, n.n_along) {
-            return Err(param_err(
-                "net.n_along",
-                format!(
-                    "{} x {} cells per module are not square-ish enough for the pocket mesh (it builds {nu} x {nv}); use the counts of NetParams::with_element_size",
-                    n.n_around, n.n_along
-                ),
-            ));
-        }
+        let mesh = Mesh::pocket_divided(&geometry, n.n_around, n.n_along)
+            .map_err(|e| param_err("net.n_around", e))?;
         let material = NetPlate::with_regularisation(
             n.thread_diameter,
             n.mesh_spacing,
@@ -681,7 +683,14 @@ impl Plant {
             };
             let mut last_err = String::new();
             let mut done = false;
+            let floor = internal_step_floor(t_end);
             for attempt in 0..=self.params.solver.max_step_halvings {
+                if attempt > 0 && h < floor {
+                    return Err(PlantError::Discard(format!(
+                        "at t = {:.6} s, the step halved to {h:.3e} s is below the floor {floor:.3e} s (no progress) after {attempt} halvings: {last_err}",
+                        self.state.t
+                    )));
+                }
                 let mut work = AttemptWork::default();
                 match self.try_step(h, &mut work) {
                     Ok((end, outputs, iterations, factorisations, residual, jacobian)) => {
