@@ -40,8 +40,9 @@ fn the_tow_starts_tow_t_start_after_the_start_time() {
     }
 }
 
-/// A communication step of more observer steps than one call takes (1e30 s, and 1e5 s, which
-/// once took 11.6 s) is fmi2Discard at once, naming the condition and the value.
+/// A communication step of more observer steps than one call takes (1e30 s, and 1e5 s: 1e8
+/// RK4 steps at the default eso_step) is fmi2Discard at once, naming the condition and the
+/// value.
 #[test]
 fn a_huge_step_is_discarded_promptly_with_its_reason() {
     for big in [1e30, 1e5] {

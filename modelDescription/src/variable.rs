@@ -488,16 +488,22 @@ impl ScalarVariable {
     /// variable tables generated from the description show the range the FMU enforces.
     pub fn range_in_description(mut self) -> Self {
         let (min, max, unit) = match &self.attributes {
-            TypedAttributes::Real(a) => (a.min, a.max, a.unit.clone().unwrap_or_default()),
-            TypedAttributes::Integer(a) => {
-                (a.min.map(f64::from), a.max.map(f64::from), String::new())
-            }
+            TypedAttributes::Real(a) => (
+                a.min.map(bound_text),
+                a.max.map(bound_text),
+                a.unit.clone().unwrap_or_default(),
+            ),
+            TypedAttributes::Integer(a) => (
+                a.min.map(|x| x.to_string()),
+                a.max.map(|x| x.to_string()),
+                String::new(),
+            ),
             _ => return self,
         };
         let range = match (min, max) {
-            (Some(lo), Some(hi)) => format!("[{}, {}]", bound_text(lo), bound_text(hi)),
-            (Some(lo), None) => format!(">= {}", bound_text(lo)),
-            (None, Some(hi)) => format!("<= {}", bound_text(hi)),
+            (Some(lo), Some(hi)) => format!("[{lo}, {hi}]"),
+            (Some(lo), None) => format!(">= {lo}"),
+            (None, Some(hi)) => format!("<= {hi}"),
             (None, None) => return self,
         };
         let unit = if unit.is_empty() {
@@ -634,7 +640,7 @@ pub fn is_structured_name(name: &str) -> bool {
 }
 
 /// A bound as the variable tables print it: plain decimals between 1e-3 and 1e5, else
-/// exponent form (`1e-6`, `2.5e9`); integers exactly.
+/// exponent form (`1e-6`, `2.5e9`).
 pub fn bound_text(x: f64) -> String {
     let a = x.abs();
     if x == x.trunc() && a < 1e5 || (1e-3..1e5).contains(&a) {
@@ -647,6 +653,26 @@ pub fn bound_text(x: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The range a generated variable table shows is the declared min and max, inclusive,
+    /// with the unit; an Integer bound is printed exactly.
+    #[test]
+    fn the_accepted_range_is_appended_to_the_description() {
+        let v = ScalarVariable::real_parameter("m", 0, 1.0, "kg", "mass")
+            .min(1e-3)
+            .max(1e6)
+            .range_in_description();
+        assert_eq!(v.description, "mass; accepted [0.001, 1e6] kg");
+        let v = ScalarVariable::integer_parameter("n", 1, 3, "count")
+            .min(0.0)
+            .max(f64::from(i32::MAX))
+            .range_in_description();
+        assert_eq!(v.description, "count; accepted [0, 2147483647]");
+        let v = ScalarVariable::real_parameter("x", 2, 0.0, "", "x")
+            .min(-5.0)
+            .range_in_description();
+        assert_eq!(v.description, "x; accepted >= -5");
+    }
 
     #[test]
     fn structured_names() {

@@ -313,7 +313,7 @@ impl Default for TargetParams {
 
 /// Smallest `solver.step` (s): 1 us, a thousandth of the net's fastest membrane time scale
 /// (a 6.6 km/s wave crosses a 0.25 m element in 38 us). Smaller steps only cost work; a step
-/// near the f64 resolution of the time (5e-324 was once accepted) makes no progress.
+/// near the f64 resolution of the time (5e-324 s) makes no progress.
 pub const MIN_SOLVER_STEP: f64 = 1e-6;
 /// Largest `solver.step` (s): longer steps are too coarse for the net dynamics.
 pub const MAX_SOLVER_STEP: f64 = 0.1;

@@ -663,8 +663,9 @@ impl Plant {
 
     /// Advances to `t_end` (s) with internal steps of at most `solver.step`, the last one ending
     /// exactly at `t_end`. A failed step is retried with halved steps (up to
-    /// `solver.max_step_halvings` times); if it still fails the plant keeps the state of the last
-    /// completed internal step and returns [`PlantError::Discard`] with the reason.
+    /// `solver.max_step_halvings` times, and not below [`internal_step_floor`]); if it still
+    /// fails the plant keeps the state of the last completed internal step and returns
+    /// [`PlantError::Discard`] with the reason.
     pub fn step_to(&mut self, t_end: f64) -> Result<(), PlantError> {
         if !t_end.is_finite() || t_end < self.state.t - 1e-12 {
             return Err(PlantError::Discard(format!(
