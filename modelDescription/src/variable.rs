@@ -482,6 +482,39 @@ impl ScalarVariable {
         self
     }
 
+    /// Appends the accepted range to the description, from the declared `min` and `max`
+    /// (inclusive, as FMI 2.0 defines them) and the unit: "...; accepted [0.001, 1e4] 1/s",
+    /// "accepted >= 0 kg" when only a min is declared. Call it after `min`/`max`, so that the
+    /// variable tables generated from the description show the range the FMU enforces.
+    pub fn range_in_description(mut self) -> Self {
+        let (min, max, unit) = match &self.attributes {
+            TypedAttributes::Real(a) => (
+                a.min.map(bound_text),
+                a.max.map(bound_text),
+                a.unit.clone().unwrap_or_default(),
+            ),
+            TypedAttributes::Integer(a) => (
+                a.min.map(|x| x.to_string()),
+                a.max.map(|x| x.to_string()),
+                String::new(),
+            ),
+            _ => return self,
+        };
+        let range = match (min, max) {
+            (Some(lo), Some(hi)) => format!("[{lo}, {hi}]"),
+            (Some(lo), None) => format!(">= {lo}"),
+            (None, Some(hi)) => format!("<= {hi}"),
+            (None, None) => return self,
+        };
+        let unit = if unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {unit}")
+        };
+        self.description = format!("{}; accepted {range}{unit}", self.description);
+        self
+    }
+
     /// Sets the nominal value of a Real variable.
     pub fn nominal(mut self, nominal: f64) -> Self {
         if let TypedAttributes::Real(a) = &mut self.attributes {
@@ -606,9 +639,40 @@ pub fn is_structured_name(name: &str) -> bool {
     })
 }
 
+/// A bound as the variable tables print it: plain decimals between 1e-3 and 1e5, else
+/// exponent form (`1e-6`, `2.5e9`).
+pub fn bound_text(x: f64) -> String {
+    let a = x.abs();
+    if x == x.trunc() && a < 1e5 || (1e-3..1e5).contains(&a) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The range a generated variable table shows is the declared min and max, inclusive,
+    /// with the unit; an Integer bound is printed exactly.
+    #[test]
+    fn the_accepted_range_is_appended_to_the_description() {
+        let v = ScalarVariable::real_parameter("m", 0, 1.0, "kg", "mass")
+            .min(1e-3)
+            .max(1e6)
+            .range_in_description();
+        assert_eq!(v.description, "mass; accepted [0.001, 1e6] kg");
+        let v = ScalarVariable::integer_parameter("n", 1, 3, "count")
+            .min(0.0)
+            .max(f64::from(i32::MAX))
+            .range_in_description();
+        assert_eq!(v.description, "count; accepted [0, 2147483647]");
+        let v = ScalarVariable::real_parameter("x", 2, 0.0, "", "x")
+            .min(-5.0)
+            .range_in_description();
+        assert_eq!(v.description, "x; accepted >= -5");
+    }
 
     #[test]
     fn structured_names() {
