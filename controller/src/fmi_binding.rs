@@ -13,11 +13,10 @@
 
 use std::borrow::Cow;
 use std::cell::Cell;
-use std::sync::OnceLock;
 
 use netpocket_fmi::{
-    Causality, EventUpdate, Initial, InstantiateContext, IntegratorStepAction, Model,
-    ModelDescription, RealAttributes, ScalarVariable, StateError, StateReader, StateWriter,
+    Causality, EventUpdate, Initial, InstantiateContext, IntegratorStepAction, LibraryStatic,
+    Model, ModelDescription, RealAttributes, ScalarVariable, StateError, StateReader, StateWriter,
     StepOutcome, TypedAttributes, Unit, Variability,
 };
 
@@ -299,7 +298,7 @@ impl AttitudeController {
 
 impl Model for AttitudeController {
     fn description() -> &'static ModelDescription {
-        static D: OnceLock<ModelDescription> = OnceLock::new();
+        static D: LibraryStatic<ModelDescription> = LibraryStatic::new();
         D.get_or_init(build_description)
     }
 

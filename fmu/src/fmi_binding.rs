@@ -19,12 +19,11 @@
 //!   the parameters followed by the plant's own bytes ([`Plant::write_state`]).
 
 use std::cell::{Cell, OnceCell};
-use std::sync::OnceLock;
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use netpocket_fmi::{
-    InstantiateContext, Model, ModelDescription, ScalarVariable, StateError, StateReader,
-    StateWriter, StepOutcome, Unit,
+    InstantiateContext, LibraryStatic, Model, ModelDescription, ScalarVariable, StateError,
+    StateReader, StateWriter, StepOutcome, Unit,
 };
 
 use crate::capture::params::{
@@ -584,7 +583,7 @@ fn components(name: &str, n: usize) -> Vec<String> {
 
 /// (table index, component) of each Real parameter value reference, in order.
 fn real_parameter_slots() -> &'static [(usize, usize)] {
-    static S: OnceLock<Vec<(usize, usize)>> = OnceLock::new();
+    static S: LibraryStatic<Vec<(usize, usize)>> = LibraryStatic::new();
     S.get_or_init(|| {
         let d = Settings::default();
         REAL_PARAMETERS
@@ -597,7 +596,7 @@ fn real_parameter_slots() -> &'static [(usize, usize)] {
 
 /// (table index, component) of each Real output value reference, in order.
 fn real_output_slots() -> &'static [(usize, usize)] {
-    static S: OnceLock<Vec<(usize, usize)>> = OnceLock::new();
+    static S: LibraryStatic<Vec<(usize, usize)>> = LibraryStatic::new();
     S.get_or_init(|| {
         REAL_OUTPUTS
             .iter()
@@ -804,8 +803,13 @@ impl NetPocket {
 }
 
 impl Model for NetPocket {
+    /// The net kernel's tangent buffer, faer's matrix product and the element helpers' channels
+    /// keep thread-local buffers with destructors: on a thread of the instance's own, so that
+    /// `dlclose` unmaps the library.
+    const OWN_THREAD: bool = true;
+
     fn description() -> &'static ModelDescription {
-        static D: OnceLock<ModelDescription> = OnceLock::new();
+        static D: LibraryStatic<ModelDescription> = LibraryStatic::new();
         D.get_or_init(build_description)
     }
 

@@ -348,6 +348,24 @@ macro_rules! export_fmi2 {
             ) -> Status {
                 unsafe { f::fmi2GetNominalsOfContinuousStates::<M>(c, x, n) }
             }
+
+            /// The unload hook: glibc runs the functions in `.fini_array` when `dlclose`
+            /// unmaps the library (and at process exit); it frees the library's lazily built
+            /// statics ([`LibraryStatic`](crate::LibraryStatic)), which would otherwise stay
+            /// behind in the importer's heap after each unload.
+            #[cfg(target_os = "linux")]
+            #[used]
+            #[link_section = ".fini_array"]
+            static FMI2_UNLOAD: extern "C" fn() = {
+                extern "C" fn unload() {
+                    // SAFETY: the library is being unloaded or the process is exiting;
+                    // release_all itself keeps the statics while an instance is alive.
+                    unsafe {
+                        $crate::library_static::release_all();
+                    }
+                }
+                unload
+            };
         };
     };
 }

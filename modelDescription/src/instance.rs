@@ -9,9 +9,11 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use crate::description::ModelDescription;
 use crate::ffi::{CallbackFunctions, EventInfo, Status};
 use crate::fmu_state::{self, guid_tag, LayerState, Snapshot, SNAPSHOT_MAGIC};
+use crate::library_static;
 use crate::logger::Logger;
 use crate::machine::{Fmi2Function as F, MachineState as S};
 use crate::model::{FmuKind, InstantiateContext, Model, StepOutcome};
+use crate::own_thread::OwnedThread;
 use crate::resource::parse_resource_location;
 use crate::variable::{
     Causality, ScalarVariable, TypedAttributes, ValueReference, VarType, Variability,
@@ -101,6 +103,9 @@ pub struct Instance<M: Model> {
     logger: Logger,
     strings: Vec<CString>,
     desc: &'static ModelDescription,
+    /// With [`Model::OWN_THREAD`]: the thread the calls run on, from the first call on;
+    /// dropped last (joined), after the model.
+    own_thread: Option<OwnedThread>,
 }
 
 fn kind_name(k: FmuKind) -> &'static str {
@@ -236,7 +241,9 @@ impl<M: Model> Instance<M> {
             logger,
             strings: Vec::new(),
             desc,
+            own_thread: None,
         });
+        library_static::instance_created();
         Box::into_raw(inst) as *mut c_void
     }
 
@@ -293,7 +300,7 @@ impl<M: Model> Instance<M> {
             }
             return Status::Error;
         }
-        match catch_unwind(AssertUnwindSafe(|| body(self))) {
+        match self.call(body) {
             Ok(Ok(s)) => s,
             Ok(Err(Refusal::Error(msg))) => {
                 self.logger.log(Status::Error, &format!("{name}: {msg}"));
@@ -314,6 +321,36 @@ impl<M: Model> Instance<M> {
                 Status::Error
             }
         }
+    }
+
+    /// Runs `body` with panics caught: on the instance's own thread if the model asks for one
+    /// (and one could be started), else here. Messages it logs reach the importer's logger
+    /// on this thread, before this returns.
+    fn call(&mut self, body: impl FnOnce(&mut Self) -> Outcome) -> std::thread::Result<Outcome> {
+        if !M::OWN_THREAD {
+            return catch_unwind(AssertUnwindSafe(|| body(self)));
+        }
+        let Some(thread) = self.own_thread.take().or_else(OwnedThread::start) else {
+            return catch_unwind(AssertUnwindSafe(|| body(self)));
+        };
+        self.logger.defer();
+        let mut body = Some(body);
+        let mut outcome = None;
+        {
+            let me = &mut *self;
+            let mut job = || {
+                if let Some(b) = body.take() {
+                    outcome = Some(catch_unwind(AssertUnwindSafe(|| b(me))));
+                }
+            };
+            // SAFETY: the job uses the instance (a `Send` model, the layer's plain data, the
+            // logger in deferred mode) and the importer's argument arrays, all valid from any
+            // thread while this one waits; FMI 2.0 forbids concurrent calls on one instance.
+            unsafe { thread.run(&mut job) };
+        }
+        self.own_thread = Some(thread);
+        self.logger.flush();
+        outcome.unwrap_or_else(|| Err(Box::new("the instance's thread did not run the call")))
     }
 
     fn require_kind(&self, k: FmuKind) -> Result<(), Refusal> {
@@ -1188,5 +1225,6 @@ impl<M: Model> Instance<M> {
         let mut me = self;
         me.magic = 0;
         drop(me);
+        library_static::instance_freed();
     }
 }

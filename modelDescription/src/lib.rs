@@ -9,6 +9,8 @@
 //!   FMI 2.0 function (common, co-simulation, model exchange) over it as C symbols.
 //! - [`instance`] (state machine, checks, FMU state), [`machine`] (call-sequence states),
 //!   [`logger`], [`resource`], [`fmu_state`], [`state_io`], [`ffi`] (the generic C ABI).
+//! - [`library_static`] (statics freed at unload) and [`own_thread`] (the thread an instance
+//!   may run on): what keeps a load/unload cycle from leaving anything in the importer.
 //!
 //! See `modelDescription/README.md` for how to write a model.
 
@@ -18,9 +20,11 @@ pub mod ffi;
 pub mod fmu_state;
 pub mod guid;
 pub mod instance;
+pub mod library_static;
 pub mod logger;
 pub mod machine;
 pub mod model;
+pub mod own_thread;
 pub mod resource;
 pub mod state_io;
 pub mod units;
@@ -32,6 +36,7 @@ pub use description::{
     ModelStructure, Unknown, GENERATION_TOOL,
 };
 pub use ffi::Status;
+pub use library_static::LibraryStatic;
 pub use model::{
     EventUpdate, FmuKind, InstantiateContext, IntegratorStepAction, Model, StepOutcome,
 };

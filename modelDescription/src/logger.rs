@@ -3,6 +3,7 @@
 //! `componentEnvironment` the importer gave, a category that is never NULL, and
 //! `fmi2SetDebugLogging` honoured per category.
 
+use std::cell::RefCell;
 use std::ffi::{c_char, c_int, c_void, CString};
 
 use crate::ffi::{LoggerFn, Status};
@@ -33,6 +34,9 @@ pub struct Logger {
     environment: *mut c_void,
     instance_name: CString,
     categories: Vec<(String, CString, bool)>,
+    /// While a call runs on the instance's own thread: the messages (status, category, text)
+    /// held back to be passed on from the importer's thread, in order.
+    deferred: RefCell<Option<Vec<(Status, String, String)>>>,
 }
 
 // SAFETY: the environment pointer is only handed back to the importer's logger, which the
@@ -56,6 +60,24 @@ impl Logger {
                 .iter()
                 .map(|n| (n.to_string(), c_string(n), logging_on))
                 .collect(),
+            deferred: RefCell::new(None),
+        }
+    }
+
+    /// Holds messages back until [`Logger::flush`]: a call running on the instance's own
+    /// thread logs this way, so that the importer's logger is only ever called on the thread
+    /// that called the FMU (an importer's logger may keep per-thread state, or, in a Java or
+    /// Python host, need the calling thread to be attached to its runtime).
+    pub fn defer(&self) {
+        self.deferred.borrow_mut().get_or_insert_with(Vec::new);
+    }
+
+    /// Passes on the messages held back since [`Logger::defer`], in order, and logs directly
+    /// again.
+    pub fn flush(&self) {
+        let held = self.deferred.borrow_mut().take();
+        for (status, category, message) in held.into_iter().flatten() {
+            self.log_in(status, &category, &message);
         }
     }
 
@@ -96,6 +118,10 @@ impl Logger {
     pub fn log_in(&self, status: Status, category: &str, message: &str) {
         let Some(cb) = self.callback else { return };
         if !self.enabled(status, category) {
+            return;
+        }
+        if let Some(held) = self.deferred.borrow_mut().as_mut() {
+            held.push((status, category.to_string(), message.to_string()));
             return;
         }
         let cat = self

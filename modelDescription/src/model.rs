@@ -106,8 +106,7 @@ fn no_states(n: usize, what: &str) -> Result<(), String> {
 ///
 /// # Example: a first-order lag `T dy/dt = u - y`, co-simulation only
 /// ```
-/// use std::sync::OnceLock;
-/// use netpocket_fmi::{Model, ModelDescription, ScalarVariable, StepOutcome,
+/// use netpocket_fmi::{LibraryStatic, Model, ModelDescription, ScalarVariable, StepOutcome,
 ///     InstantiateContext, StateWriter, StateReader, StateError};
 ///
 /// #[derive(Clone)]
@@ -115,7 +114,7 @@ fn no_states(n: usize, what: &str) -> Result<(), String> {
 ///
 /// impl Model for Lag {
 ///     fn description() -> &'static ModelDescription {
-///         static D: OnceLock<ModelDescription> = OnceLock::new();
+///         static D: LibraryStatic<ModelDescription> = LibraryStatic::new();
 ///         D.get_or_init(|| {
 ///             ModelDescription::builder("Lag", "lag")
 ///                 .variable(ScalarVariable::real_parameter("tau", 0, 1.0, "s", "time constant").min(1e-9))
@@ -155,7 +154,15 @@ fn no_states(n: usize, what: &str) -> Result<(), String> {
 /// # assert!(Lag::description().guid.starts_with('{'));
 /// ```
 pub trait Model: Clone + Send + Sized + 'static {
-    /// The FMU's validated description (build once, e.g. in a `static OnceLock`).
+    /// Whether the instance's calls run on a thread the instance owns (started at the first
+    /// call, joined in `fmi2FreeInstance`) instead of the importer's: for a model whose code or
+    /// dependencies keep thread-local buffers with destructors, which on an importer's thread
+    /// would keep the library mapped after `dlclose` (see [`crate::own_thread`]). Costs a
+    /// hand-over between two threads per FMI call (tens of microseconds).
+    const OWN_THREAD: bool = false;
+
+    /// The FMU's validated description (build once, in a [`crate::LibraryStatic`], which is
+    /// freed when the library is unloaded).
     fn description() -> &'static ModelDescription;
 
     /// Constructs a model with its default values (the layer then applies the declared start

@@ -283,6 +283,75 @@ impl Model for Panicker {
     }
 }
 
+/// A co-simulation model run on the instance's own thread ([`Model::OWN_THREAD`]): each step
+/// records the thread it ran on in [`STEP_THREADS`] and touches a thread-local whose
+/// destructor counts into [`PROBE_BUFFERS_DROPPED`]; a step with `h` > 1 s is discarded,
+/// `h` = 13 s panics.
+#[derive(Clone)]
+pub struct ThreadProbe;
+
+/// Threads [`ThreadProbe`] steps ran on, in order.
+pub static STEP_THREADS: Mutex<Vec<std::thread::ThreadId>> = Mutex::new(Vec::new());
+/// Thread-local buffers of [`ThreadProbe`] dropped so far (one per thread that stepped).
+pub static PROBE_BUFFERS_DROPPED: std::sync::atomic::AtomicUsize =
+    std::sync::atomic::AtomicUsize::new(0);
+
+struct ProbeBuffer;
+
+impl Drop for ProbeBuffer {
+    fn drop(&mut self) {
+        PROBE_BUFFERS_DROPPED.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+    }
+}
+
+thread_local! {
+    static PROBE_BUFFER: ProbeBuffer = const { ProbeBuffer };
+}
+
+impl Model for ThreadProbe {
+    const OWN_THREAD: bool = true;
+
+    fn description() -> &'static ModelDescription {
+        static D: OnceLock<ModelDescription> = OnceLock::new();
+        D.get_or_init(|| {
+            ModelDescription::builder("ThreadProbe", "thread_probe")
+                .variable(ScalarVariable::real_input("u", 0, 0.0, "", "input"))
+                .build()
+                .expect("ThreadProbe description")
+        })
+    }
+    fn instantiate(_ctx: &InstantiateContext) -> Result<Self, String> {
+        Ok(ThreadProbe)
+    }
+    fn get_real(&self, _vr: u32) -> Result<f64, String> {
+        Ok(0.0)
+    }
+    fn set_real(&mut self, _vr: u32, _v: f64) -> Result<(), String> {
+        Ok(())
+    }
+    fn do_step(&mut self, t: f64, h: f64) -> StepOutcome {
+        STEP_THREADS
+            .lock()
+            .unwrap()
+            .push(std::thread::current().id());
+        PROBE_BUFFER.with(|_| ());
+        if h == 13.0 {
+            panic!("probe step of 13 s");
+        }
+        if h > 1.0 {
+            return StepOutcome::Discard {
+                reason: format!("probe steps are at most 1 s, not {h} s"),
+                last_successful_time: t,
+            };
+        }
+        StepOutcome::Completed
+    }
+    fn write_state(&self, _w: &mut StateWriter) {}
+    fn read_state(&mut self, _r: &mut StateReader<'_>) -> Result<(), StateError> {
+        Ok(())
+    }
+}
+
 /// One logged message.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogLine {
@@ -290,6 +359,8 @@ pub struct LogLine {
     pub status: i32,
     pub category: String,
     pub message: String,
+    /// The thread the logger was called on.
+    pub thread: std::thread::ThreadId,
 }
 
 /// What the recording logger's componentEnvironment points to.
@@ -336,6 +407,7 @@ extern "C" fn record(
         status,
         category: c,
         message: m,
+        thread: std::thread::current().id(),
     });
 }
 
