@@ -15,6 +15,10 @@
   mesh the outcome and wall time, and each mesh's agreement with the next finer one) and
   ``docs/img/convergence_<scenario>.png`` (contact force and target depth of every mesh),
   both rewritten after each run.
+- ``reliability --out docs/``: the FMI reliability suite on both FMUs (random call sequences
+  judged against the FMI 2.0 state machine, bad values per variable, hostile probes,
+  load/unload cycles, determinism), each batch in a subprocess; writes
+  ``docs/fmi_reliability.md`` (``tools/netpocket_sim/reliability_run.py``).
 - ``scenarios``: list the built-in scenarios.
 
 ``capture`` also writes ``out/metrics.json`` (the same metrics, the capture outcome and its
@@ -206,6 +210,40 @@ def _cmd_convergence(a: argparse.Namespace) -> int:
     return 0 if all(r.completed for r in runs) else 3
 
 
+def _cmd_reliability(a: argparse.Namespace) -> int:
+    import datetime
+    import subprocess
+    import time
+
+    from .reliability_run import SuiteOptions, report_markdown, run_suite
+
+    o = SuiteOptions(Path(a.fmu_dir), profile=a.profile, seed=a.seed, timeout=a.timeout,
+                     bad_values=not a.no_bad_values, nice=a.nice)
+    o.sequences = {"AttitudeController": a.controller_sequences, "NetPocket": a.plant_sequences}
+    o.cycles = {"AttitudeController": a.cycles, "NetPocket": a.cycles}
+    t0 = time.perf_counter()
+    figures = run_suite(o, log=lambda m: print(m, flush=True))
+
+    def git(*args: str) -> str:
+        return subprocess.run(["git", *args], capture_output=True, text=True).stdout.strip()
+
+    dirty = " (with uncommitted changes)" if git("status", "--porcelain", "--untracked-files=no") else ""
+    command = (f"python -m netpocket_sim reliability --controller-sequences {a.controller_sequences} "
+               f"--plant-sequences {a.plant_sequences} --cycles {a.cycles} --profile {a.profile} --seed {a.seed}"
+               + (" --no-bad-values" if a.no_bad_values else ""))
+    figures.update(date=datetime.date.today().isoformat(), commit=git("rev-parse", "--short", "HEAD") + dirty,
+                   command=command, wall_s=time.perf_counter() - t0, nice=a.nice)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    text = report_markdown(figures)
+    (out / "fmi_reliability.md").write_text(text)
+    print(text)
+    print(f"wrote {out / 'fmi_reliability.md'}")
+    bad = sum(len(s["hangs"]) + len(s["crashes"]) + s["findings"].get("accepted_illegal", 0)
+              for s in figures["sequences"].values())
+    return 0 if bad == 0 else 3
+
+
 def _cmd_scenarios(a: argparse.Namespace) -> int:
     from .scenarios import list_scenarios, load_scenario
 
@@ -256,6 +294,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheme", default="gauss-seidel", choices=["gauss-seidel", "jacobi"])
     p.add_argument("--wall-limit", type=float, default=None, help="s of wall time per run")
     p.set_defaults(func=_cmd_convergence)
+    p = sub.add_parser("reliability", help="the FMI reliability suite (long version), report in docs/")
+    p.add_argument("--fmu-dir", default="dist", help="folder with NetPocket.fmu and AttitudeController.fmu")
+    p.add_argument("--out", default="docs", help="folder of fmi_reliability.md (default docs)")
+    p.add_argument("--controller-sequences", type=int, default=47_500, help="random sequences on the controller (2 ms each)")
+    p.add_argument("--plant-sequences", type=int, default=2_500, help="random sequences on the plant (about 90 ms each)")
+    p.add_argument("--profile", default="standard", choices=["standard", "hostile"],
+                   help="hostile: also bad values, huge steps and start times inside the sequences")
+    p.add_argument("--seed", type=int, default=0, help="first seed (sequences use seed, seed+1, ...)")
+    p.add_argument("--timeout", type=float, default=60.0, help="s without progress that count as a hang")
+    p.add_argument("--cycles", type=int, default=1000, help="load/unload cycles per FMU")
+    p.add_argument("--no-bad-values", action="store_true", help="skip the bad values per variable")
+    p.add_argument("--nice", type=int, default=19, help="niceness of the worker processes (default 19)")
+    p.set_defaults(func=_cmd_reliability)
     p = sub.add_parser("scenarios", help="list the built-in scenarios")
     p.set_defaults(func=_cmd_scenarios)
     return ap
