@@ -352,7 +352,21 @@ def report_markdown(figures: dict) -> str:
                      f"{per / 2**20:.2f} MiB | {c['still_mapped']} of {c['cycles']} | {c['seconds']:.0f} s |")
     lines += ["", "## Determinism", "", "Every Real output after every step, compared bit for bit.", ""]
     lines += [f"- {d['what']}: {'bit-identical' if d['same'] else 'DIFFERENT'}" for d in figures["determinism"]]
+    lines += ["", "## Reading the figures", "", NOTES]
     return "\n".join(lines) + "\n"
+
+
+#: The closing section of the report.
+NOTES = (
+    "A finding's seed reproduces its sequence: `python -m netpocket_sim.reliability_run "
+    "'{\"kind\": \"sequences\", \"dir\": \"<extracted FMU>\", \"items\": [SEED]}'` prints its "
+    "findings. \"Legal refused\" counts calls the FMU refused as an illegal call sequence in a "
+    "state where FMI 2.0 section 4.2.4 allows them; \"hang\" is a call with no return within the "
+    "timeout (the worker is then killed and the next item runs in a new one). The hostile "
+    "probes, the refusals not naming the variable, the declared bounds refused and the "
+    "non-finite outputs after an accepted bad value are the items of issue 28 that "
+    "tests/test_fmi_reliability.py marks xfail; the short version of this suite is that file."
+)
 
 
 if __name__ == "__main__":
