@@ -31,6 +31,9 @@ pub struct LogLine {
     pub category: String,
     /// The message (with `%` escaped as `%%`, as the layer passes it).
     pub message: String,
+    /// The thread the logger was called on (a model on its own thread must still log on the
+    /// host's).
+    pub thread: std::thread::ThreadId,
 }
 
 /// What the recording logger's `componentEnvironment` points to.
@@ -82,6 +85,7 @@ extern "C" fn record(
         status,
         category: c,
         message: m,
+        thread: std::thread::current().id(),
     });
 }
 

@@ -11,6 +11,8 @@
 //!   [`logger`], [`resource`], [`fmu_state`], [`state_io`], [`ffi`] (the generic C ABI).
 //! - [`conformance`]: checks of an FMU against its description through the C ABI (a recording
 //!   logger, a harness, the declared-bounds check) for the FMU crates' tests.
+//! - [`library_static`] (statics freed at unload) and [`own_thread`] (the thread an instance
+//!   may run on): what keeps a load/unload cycle from leaving anything in the importer.
 //!
 //! See `modelDescription/README.md` for how to write a model.
 
@@ -21,9 +23,11 @@ pub mod ffi;
 pub mod fmu_state;
 pub mod guid;
 pub mod instance;
+pub mod library_static;
 pub mod logger;
 pub mod machine;
 pub mod model;
+pub mod own_thread;
 pub mod resource;
 pub mod state_io;
 pub mod units;
@@ -35,6 +39,7 @@ pub use description::{
     ModelStructure, Unknown, GENERATION_TOOL,
 };
 pub use ffi::Status;
+pub use library_static::LibraryStatic;
 pub use model::{
     EventUpdate, FmuKind, InstantiateContext, IntegratorStepAction, Model, StepOutcome,
 };
