@@ -40,7 +40,7 @@ HOSTILE_STARTS = (2.0, 8.9, 1e9, -1.0)
 BAD_VALUES = {"nan": math.nan, "+inf": math.inf, "-inf": -math.inf, "negative": -1.0, "huge": 1e300, "zero": 0.0}
 
 
-def _float(x) -> float | None:  # noqa: ANN001 - fmpy gives strings or None
+def _float(x) -> float | None:
     return None if x is None or x == "" else float(x)
 
 
@@ -79,7 +79,7 @@ class Session:
         self.calls = 0
         self.slowest = (0.0, "")
 
-    def call(self, fn: str, method: str, *args):  # noqa: ANN201 - whatever fmpy returns
+    def call(self, fn: str, method: str, *args):
         """(status, value, wall time s, the log lines of the call)."""
         first = len(self.log.messages)
         t0 = time.perf_counter()
@@ -118,7 +118,7 @@ class Sequence:
         self.findings.append({"kind": kind, "fn": fn, "states": sorted(self.o.states), "detail": detail,
                               "seed": self.seed, "call": self.s.calls})
 
-    def judged(self, fn: str, method: str, *args, variables=None, restored=None):  # noqa: ANN001, ANN201
+    def judged(self, fn: str, method: str, *args, variables=None, restored=None):
         """Calls `fn` and checks it against the oracle; returns (status, value)."""
         must = self.o.must_refuse(fn, variables)
         everywhere = self.o.allowed_everywhere(fn) and (variables is None or all(
@@ -312,7 +312,7 @@ class Sequence:
         }.get(s, [])
         return a or [(1, self.a_get_real)]
 
-    def any_action(self):  # noqa: ANN201
+    def any_action(self):
         simple = ["fmi2SetupExperiment", "fmi2EnterInitializationMode", "fmi2ExitInitializationMode",
                   "fmi2Terminate", "fmi2Reset", "fmi2CancelStep"]
         return self.rng.choice([
@@ -452,7 +452,7 @@ def load_unload_cycles(target: Target, cycles: int, steps: int = 1, warmup: int 
 # ------------------------------------------------------------------ determinism
 
 
-def bits(values) -> list[str]:  # noqa: ANN001
+def bits(values) -> list[str]:
     """Exact bit patterns of floats (so that -0.0 and NaN payloads also compare)."""
     return [struct.pack("<d", x).hex() for x in values]
 

@@ -44,7 +44,7 @@ def _worker_command(job: dict) -> list[str]:
     return [sys.executable, "-m", "netpocket_sim.reliability_run", json.dumps(job)]
 
 
-def run_items(job: dict, items: list, timeout: float, nice: int = 0, progress=None) -> Outcome:  # noqa: ANN001
+def run_items(job: dict, items: list, timeout: float, nice: int = 0, progress=None) -> Outcome:
     """Runs `items` of `job` (see :func:`worker`) in worker subprocesses, `BATCH` at a time,
     at niceness `nice`; an item exceeding `timeout` s is a hang, a worker dying a crash."""
     out = Outcome()
@@ -173,7 +173,7 @@ class SuiteOptions:
     max_steps: dict[str, int] = field(default_factory=lambda: {"AttitudeController": 30, "NetPocket": 4})
 
 
-def run_suite(o: SuiteOptions, log=print) -> dict:  # noqa: ANN001
+def run_suite(o: SuiteOptions, log=print) -> dict:
     """Every check of the suite on both FMUs of `o.fmu_dir`; the figures of the report."""
     from . import reliability as rl
 
