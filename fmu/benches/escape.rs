@@ -1,5 +1,5 @@
 //! Bench binary: wall time, CPU time and real-time factor of the 20 s escape scenario
-//! (system.md) on the 2 m, 1 m and 0.5 m meshes, with the escape test's PD loop on the
+//! (docs/design/system.md §8) on the 2 m, 1 m and 0.5 m meshes, with the escape test's PD loop on the
 //! spacecraft (tests/common/pd_loop.rs).
 //! `cargo bench -p netpocket --bench escape [-- 2 1 0.5]` (element sizes in m; default 2 1).
 //! `NETPOCKET_BENCH_WALL` (s, default 900): a run still going after this wall time stops and

@@ -1,5 +1,5 @@
 //! FMI 2.0 co-simulation binding of the NetPocket plant, thin: it declares the variables of
-//! `system.md` ("The two FMUs", NetPocket) and every field of [`PlantParams`], and maps them
+//! `docs/design/system.md` §6 (NetPocket) and every field of [`PlantParams`], and maps them
 //! onto [`Plant`]. No physics lives here.
 //!
 //! - Inputs `torque[1..3]` (N m, body) and `force[1..3]` (N, inertial), held over a step and

@@ -1,4 +1,4 @@
-//! A 6-DOF rigid body: the spacecraft and the target (`design/system.md`, frames).
+//! A 6-DOF rigid body: the spacecraft and the target (`docs/design/system.md` §3).
 //!
 //! State: centre-of-mass position `r` and velocity `v` (m, m/s, inertial), attitude as a
 //! Hamilton scalar-first unit quaternion `q = [q0, q1, q2, q3]` rotating body vectors into the

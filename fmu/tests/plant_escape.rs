@@ -1,4 +1,4 @@
-//! The 20 s escape scenario on the coarse 2 m mesh (system.md): the target drifts out along -y
+//! The 20 s escape scenario on the coarse 2 m mesh (docs/design/system.md §8): the target drifts out along -y
 //! at 5 mm/s, the rods close the mouth around it in 10 s, then the spacecraft tows it +1 m
 //! along y. A PD loop on the spacecraft (tests/common/pd_loop.rs) holds the attitude and
 //! tracks the tow reference. Also: FMU state saved mid-capture resumes bit-identically.

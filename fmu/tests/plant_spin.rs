@@ -1,4 +1,4 @@
-//! The spin scenario's friction (system.md: target w0 = (0, 2, 0) deg/s): the spinning sphere,
+//! The spin scenario's friction (docs/design/system.md §8: target w0 = (0, 2, 0) deg/s): the spinning sphere,
 //! thrown into the open pocket's +x panel, loses spin to the net's friction only. A sphere's
 //! normal contact forces pass through its centre, so with friction off its spin must stay
 //! exactly what it was; with the default mu = 0.25 it must decay.

@@ -1,5 +1,5 @@
 //! The ANCF Kirchhoff plate element: strains, internal force, strain energy and the analytic tangent
-//! (`design/net-physics.md` §1).
+//! (`docs/design/net-physics.md` §1).
 //!
 //! At each of the 3x3 Gauss points, with `r_x = S_x e` etc.:
 //! - membrane Green-Lagrange strain from the reference metric `G`:

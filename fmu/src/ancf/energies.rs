@@ -143,7 +143,7 @@ mod tests {
         let l = net.angular_momentum(&v);
         let iz = m * (4.0 + 1.0) / 3.0;
         assert!((l[2] - iz * 0.3).abs() < 1e-12 * iz);
-        // pocket mass: about 25 kg for the default net (system.md, net-physics.md §2)
+        // pocket mass: about 25 kg for the default net (docs/design/net-physics.md §2)
         let pocket = NetSystem::new(
             Mesh::pocket(&PocketGeometry::with_element_size(2.0)).unwrap(),
             Arc::new(NetPlate::kevlar_default()),

@@ -1,5 +1,5 @@
 //! Plate materials behind one interface: the isotropic Kirchhoff plate and the net's equivalent
-//! plate (`design/net-physics.md` §2).
+//! plate (`docs/design/net-physics.md` §2).
 //!
 //! Strains are the membrane Green-Lagrange strains `eps = [eps_xx, eps_yy, gamma_xy]`
 //! (`gamma_xy = 2 eps_xy`, engineering shear) and curvatures `kappa = [k_xx, k_yy, 2 k_xy]`, both
@@ -120,7 +120,7 @@ impl PlateMaterial for IsotropicPlate {
 }
 
 /// The net as an equivalent orthotropic plate (square mesh of round threads along the material
-/// x and y directions), `design/net-physics.md` §2:
+/// x and y directions), `docs/design/net-physics.md` §2:
 /// `rho_A = 2 rho (pi d^2/4)/s`, `A11 = A22 = E (pi d^2/4)/s`, `A12 = 0`,
 /// `A66 = shear_fraction A11` (a square net trellises: regularised), `D11 = D22 = E (pi d^4/64)/s`,
 /// `D12 = 0`, `D66 = twist_fraction D11`.
@@ -132,7 +132,7 @@ impl PlateMaterial for IsotropicPlate {
 /// `0 < eps < delta`, `ramp = eps - delta/2` beyond (energy `delta^2 (x^4/4 - x^5/10)`, then
 /// `0.15 delta^2 + (eps^2 - delta^2)/2 - delta (eps - delta)/2`). The law is C2: its tangent has
 /// no kink at either end of the band, so neither has the Kelvin-Voigt resultant, which is the
-/// tangent times the strain rate (design note net-physics §2: a kink stalls Newton when many
+/// tangent times the strain rate (docs/design/net-physics.md §2: a kink stalls Newton when many
 /// points sit near zero strain). The former quadratic ramp `eps^2/(2 delta)` had one at both
 /// ends; the 2 m escape scenario's capture window (8.0-8.5 s) took 1,795 Newton iterations and
 /// 352 factorisations with it, 1,736 and 299 with the smoothstep, its tow window (12-13 s) 2,706

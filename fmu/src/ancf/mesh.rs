@@ -1,4 +1,4 @@
-//! Meshes of ANCF plate elements: a rectangular plate and the octagonal pocket of `system.md`.
+//! Meshes of ANCF plate elements: a rectangular plate and the octagonal pocket of `docs/design/system.md` §4.
 //!
 //! Global coordinates: node `n` owns DOFs `9 n .. 9 n + 9` = `[r (m), r_x (-), r_y (-)]`, where x and
 //! y are the element material coordinates (x around the ring, y along the pocket axis for the
@@ -137,7 +137,7 @@ impl Mesh {
         Self::from_parts(reference, elements, a, b, sets)
     }
 
-    /// The octagonal pocket of `system.md`; see [`PocketGeometry`].
+    /// The octagonal pocket of `docs/design/system.md` §4; see [`PocketGeometry`].
     pub fn pocket(geometry: &PocketGeometry) -> Result<Self, AncfError> {
         positive("element_size", geometry.element_size)?;
         if geometry.element_size > geometry.side.min(geometry.depth) {
@@ -224,7 +224,7 @@ fn gather(reference: &[[f64; NODE_DOFS]], nodes: &[usize; 4]) -> ElementCoords {
     e
 }
 
-/// The pocket of `system.md` in the pocket frame (the spacecraft body frame at t = 0): the axis is
+/// The pocket of `docs/design/system.md` §4 in the pocket frame (the spacecraft body frame at t = 0): the axis is
 /// -y, the root ring a regular octagon of side `side` in the plane `y = -root_offset`, centred on
 /// the axis, 8 modules of `side x depth` each going from the root (y = -root_offset) to the mouth
 /// (y = -root_offset - depth).

@@ -1,6 +1,6 @@
 //! The net structural model: ANCF Kirchhoff plate elements (Dufva and Shabana 2005, corrected in
-//! `design/net-physics.md` §1), the net's equivalent plate material (§2), meshes of a plate and of
-//! the octagonal pocket of `system.md` (§3), constraints, loads, and the static and
+//! `docs/design/net-physics.md` §1), the net's equivalent plate material (§2), meshes of a plate and of
+//! the octagonal pocket of `docs/design/system.md` §4 (§3), constraints, loads, and the static and
 //! generalized-alpha solvers (§4) on a fixed sparsity pattern.
 //!
 //! | module | concept |

@@ -1,7 +1,7 @@
 //! Shape functions of the 4-node, 36-DOF ANCF Kirchhoff plate element and their tables.
 //!
 //! Dufva and Shabana 2005 (the Kirchhoff element of Dmitrochenko and Pogorelov's family), with the
-//! signs corrected in `design/net-physics.md` §1. Each node `k` carries `e_k = [r_k, r_k,x, r_k,y]`;
+//! signs corrected in `docs/design/net-physics.md` §1. Each node `k` carries `e_k = [r_k, r_k,x, r_k,y]`;
 //! nodes sit at material coordinates (0,0), (a,0), (a,b), (0,b); `xi = x/a`, `eta = y/b`, and
 //! `r(x, y) = S(x, y) e` with `S = [S1 I, S2 I, ..., S12 I]`. Shape slot `3 k + j` belongs to node
 //! `k`, coordinate `j` (0: position, 1: slope along x, 2: slope along y).

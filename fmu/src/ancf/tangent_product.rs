@@ -1,7 +1,7 @@
 //! The element tangent as one dense matrix product.
 //!
 //! Most parts of the plate element's tangent at a Gauss point are sums of outer products of
-//! 36-vectors over the element's DOFs (`design/net-physics.md` §1; the terms are listed in
+//! 36-vectors over the element's DOFs (`docs/design/net-physics.md` §1; the terms are listed in
 //! [`super::element`]): the material parts `B_mᵀ C B_m` and `B_bᵀ D B_b` are three outer
 //! products each, the exact bending geometric part eight more. Writing them as `Σ_k l_k r_kᵀ`
 //! and stacking the pairs of all the element's Gauss points as the columns of two `36 x k`

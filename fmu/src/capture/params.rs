@@ -1,4 +1,4 @@
-//! The plant parameters, with units, defaults (system.md, net-physics.md) and validation: every
+//! The plant parameters, with units, defaults (docs/design/system.md, net-physics.md) and validation: every
 //! refusal is a [`ParamError`] naming the variable (as the FMU names it) and the reason.
 
 use std::fmt;
@@ -100,7 +100,7 @@ impl Default for SpacecraftParams {
     }
 }
 
-/// The net as an equivalent plate (net-physics.md, section 2) and its mesh (section 3).
+/// The net as an equivalent plate (docs/design/net-physics.md §2) and its mesh (§3).
 #[derive(Debug, Clone, PartialEq)]
 pub struct NetParams {
     /// Elements around each module (between two rods), >= 1: 6 (1 m elements, the default: the
@@ -117,7 +117,7 @@ pub struct NetParams {
     /// Density of the thread rho (kg/m^3), Kevlar 49: 1440.
     pub density: f64,
     /// In-plane shear stiffness as a fraction of A11 (-): a square net trellises, 1e-3 (the
-    /// design note's 1e-2 stored most of the folded pocket's strain energy, 400 J at 5.5 s of
+    /// docs/design/net-physics.md §2: 1e-2 stored most of the folded pocket's strain energy, 400 J at 5.5 s of
     /// the escape scenario, and fed a twisting of the pocket that grew 18,000x over 5-5.75 s).
     pub shear_fraction: f64,
     /// Compressive stiffness as a fraction of the tensile one (-): threads buckle, 1e-2 (at 1e-3
@@ -185,7 +185,7 @@ impl NetParams {
     }
 }
 
-/// How the contact damping coefficient is formed (net-physics.md, section 5).
+/// How the contact damping coefficient is formed (docs/design/net-physics.md §5).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ContactDampingModel {
     /// 0: Lankarani-Nikravesh, C = 3 K (1 - e^2) delta^n / (4 v0).
@@ -211,7 +211,7 @@ impl ContactDampingModel {
     }
 }
 
-/// Net-target contact (net-physics.md, section 5).
+/// Net-target contact (docs/design/net-physics.md §5).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ContactParams {
     /// Contact stiffness K_c (N/m^n), per contact point: 6e6 gives 1 kN at 3 mm.
@@ -329,7 +329,7 @@ pub const MAX_NEWTON_ITER: usize = 1000;
 /// difference is a column of an `n x depth` QR factorisation per iteration).
 pub const MAX_ANDERSON_DEPTH: usize = 50;
 
-/// Time integration and Newton settings (net-physics.md, section 4).
+/// Time integration and Newton settings (docs/design/net-physics.md §4).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SolverParams {
     /// Internal step h (s), 5e-3.
@@ -606,7 +606,7 @@ mod tests {
     fn defaults_are_valid_and_match_the_design_notes() {
         let p = PlantParams::default();
         p.validate().unwrap();
-        // net-physics.md, section 2: rho_A = 0.045 kg/m^2, A11 = 1.95e6 N/m, D = 0.12 N m.
+        // docs/design/net-physics.md §2: rho_A = 0.045 kg/m^2, A11 = 1.95e6 N/m, D = 0.12 N m.
         assert!((p.net.areal_density() - 0.04524).abs() < 1e-4);
         assert!((p.net.membrane_stiffness() - 1.948e6).abs() < 1e3);
         assert!((p.net.bending_stiffness() - 0.1217).abs() < 1e-3);

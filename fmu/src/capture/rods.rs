@@ -1,4 +1,4 @@
-//! The eight closing rods, hinged at the vertices of the root ring (system.md, "Geometry").
+//! The eight closing rods, hinged at the vertices of the root ring (docs/design/system.md §4).
 //!
 //! Spacecraft body frame B: the pocket axis is -y. Rod `i` is hinged at the octagon vertex
 //! `h_i = (R cos phi_i, -y_root, R sin phi_i)`, `phi_i = (2 i + 1) pi / n` (the pocket mesh's rod

@@ -1,5 +1,5 @@
 //! The model-based collision torque estimate `contact.torque_est` for the controller's
-//! feedforward (system.md): `tau = sum_c (r_c - r_sc) x F_c`, about the spacecraft centre of
+//! feedforward (docs/design/system.md §6): `tau = sum_c (r_c - r_sc) x F_c`, about the spacecraft centre of
 //! mass, expressed in the spacecraft body frame, then degraded by an estimation-error model:
 //!
 //! `tau_est(t) = y(t - delay)`, `y(t_k) = (1 + g) .* tau(t_k) + b + n_k`,

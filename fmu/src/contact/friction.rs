@@ -2,7 +2,7 @@
 //!
 //! Coulomb's law `|F_t| ≤ μ F_n`, opposing the tangential slip velocity `v_t`, is made a
 //! continuous function of `v_t` so the implicit integrator can differentiate it
-//! (`design/net-physics.md` section 5):
+//! (`docs/design/net-physics.md` §5):
 //!
 //! - [`Regularisation::Linear`]: `F_t = -μ F_n v_t / max(|v_t|, v_s)`: viscous below the slip
 //!   threshold `v_s`, exact Coulomb above it;

@@ -1,7 +1,7 @@
 //! Normal contact law: the nonlinear spring-damper `F_n = K_c δⁿ + C_c δ̇`, `n = 3/2`.
 //!
 //! The seed paper calls this its "Hertz" contact (its text lost the square root; see
-//! `design/net-physics.md` section 5). The damping coefficient is hysteretic,
+//! `docs/design/net-physics.md` §5). The damping coefficient is hysteretic,
 //! `C_c = χ δⁿ`, so the force starts and ends at zero, and `χ` follows one of three published
 //! laws chosen by [`DampingLaw`]; each law maps the coefficient of restitution `e` and the
 //! normal approach speed at first contact `v0` to `χ`:
@@ -358,7 +358,7 @@ mod tests {
         assert!((e_star / expected_e - 1.0).abs() < 1e-14);
         let k = hertz_stiffness(e_star, 2.13, f64::INFINITY).unwrap();
         assert!((k / (4.0 / 3.0 * expected_e * 2.13_f64.sqrt()) - 1.0).abs() < 1e-14);
-        // The design notes' order of magnitude: about 5e10..2e11 N/m^1.5.
+        // The order of magnitude of docs/design/net-physics.md §5: about 5e10..2e11 N/m^1.5.
         assert!(k > 5e10 && k < 2e11, "K = {k}");
         assert!(hertz_stiffness(e_star, -1.0, 1.0).is_err());
         assert!(effective_modulus(f64::NAN, 0.3, 1.0, 0.3).is_err());

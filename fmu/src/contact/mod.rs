@@ -1,4 +1,4 @@
-//! Contact between the net and a rigid target (`design/net-physics.md` section 5).
+//! Contact between the net and a rigid target (`docs/design/net-physics.md` §5).
 //!
 //! One concept per module:
 //! - [`law`]: the normal force `F_n = K_c δ^1.5 + C_c δ̇` with selectable hysteretic damping

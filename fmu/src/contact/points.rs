@@ -2,7 +2,7 @@
 //!
 //! An element of size `a × b` carries `n × n` points at the cell centres
 //! `ξ_i = (i + ½)/n`, `η_j = (j + ½)/n` (`n` = [`ContactSampling::per_side`], default 4, as the
-//! design notes suggest). A point's position is `r = S(ξ, η) e` and its velocity `ṙ = S ė`
+//! `docs/design/net-physics.md` §5). A point's position is `r = S(ξ, η) e` and its velocity `ṙ = S ė`
 //! (`S = [S1 I, ..., S12 I]`, the element's shape functions, `crate::ancf::shape`); the same
 //! `S` maps its contact force to the element's generalised force `Q = Sᵀ F`. Sampling at fixed
 //! points keeps `S` constant, so the contact tangent is exactly `Sᵀ (∂F/∂r) S`.

@@ -1,5 +1,5 @@
 //! How the net hangs on the spacecraft: the net DOFs on the root ring and on the rods are slave
-//! DOFs, functions of the spacecraft pose and of the rod angle (net-physics.md, section 3),
+//! DOFs, functions of the spacecraft pose and of the rod angle (docs/design/net-physics.md §3),
 //! not unknowns of their own.
 //!
 //! Per node the net has three 3-vector slots: `r`, `r_x`, `r_y` (crate::ancf::mesh). In the

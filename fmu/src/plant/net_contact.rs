@@ -1,4 +1,4 @@
-//! Net-target contact inside the coupled step (net-physics.md, section 5): sample points at
+//! Net-target contact inside the coupled step (docs/design/net-physics.md §5): sample points at
 //! fixed `(xi, eta)` on every element (an `m x m` grid of cell centres), each pushed out of the
 //! target by the normal law `F_n = K δ^1.5 + χ δ^1.5 δ̇` (crate::contact::law) with regularised
 //! Coulomb friction (crate::contact::friction), the target's surface queried through
