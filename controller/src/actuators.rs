@@ -1,4 +1,4 @@
-//! Actuator models (`control.md`, "Actuators"): per-axis torque and force limits (unbounded by
+//! Actuator models (`docs/design/control.md` §7): per-axis torque and force limits (unbounded by
 //! default, as the paper assumes ideal actuators) and an optional pulse-width pulse-frequency
 //! (PWPF) modulator with a minimum impulse bit for on-off thrusters.
 //!

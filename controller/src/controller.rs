@@ -1,5 +1,5 @@
 //! The AttitudeController: the `mode` switch over the laws, the communication-step `step`, and
-//! the observer's right-hand side for model exchange (`system.md`, "AttitudeController").
+//! the observer's right-hand side for model exchange (`docs/design/system.md` §6).
 //!
 //! Per evaluation at time t with inputs (q, omega, r, v, M̂_c): the error (error.rs), the law
 //! of the mode (pd.rs, smc.rs, ftsmc.rs with the observer's y2 and the feedforward K ⊙ M̂_c),

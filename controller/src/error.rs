@@ -1,5 +1,5 @@
 //! The attitude tracking error: error quaternion with sign hysteresis, C(q_e), omega_e, and the
-//! error kinematics (`control.md`, "Errors and kinematics"; paper eqs. 20-21, 31-32).
+//! error kinematics (`docs/design/control.md` §1; paper eqs. 20-21, 31-32).
 //!
 //! q_e = q_d* ⊗ q; C(q_e) = (q_e0² - q_vᵀq_v) I + 2 q_v q_vᵀ - 2 q_e0 [q_v×] maps desired-frame
 //! vectors into the body frame; omega_e = omega - C omega_d; q̇_e0 = -½ q_vᵀ omega_e,
@@ -35,7 +35,7 @@ impl AttitudeReference {
 ///
 /// q_e and -q_e are the same rotation; the controller keeps q_e0 >= 0 so that it turns the short
 /// way. Flipping exactly at q_e0 = 0 (180 deg) would chatter between the two ways, so the sign is
-/// only flipped once sigma * q_e0 < -delta (`control.md`).
+/// only flipped once sigma * q_e0 < -delta (`docs/design/control.md` §1).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ErrorSign {
     /// The current sign sigma in {+1, -1}.
@@ -134,7 +134,7 @@ impl AttitudeError {
         self.omega_e.cross(&self.c_omega_d) - self.c * reference.omega_d_dot
     }
 
-    /// Small-angle error per axis e_i = 2 sign(q_e0) q_e,i, in degrees (`system.md`, metrics).
+    /// Small-angle error per axis e_i = 2 sign(q_e0) q_e,i, in degrees (`docs/design/system.md` §9).
     pub fn small_angle_deg(&self) -> Vector3<f64> {
         let s: f64 = if self.q_e0 < 0.0 { -1.0 } else { 1.0 };
         self.q_v * (2.0 * s).to_degrees()

@@ -1,4 +1,4 @@
-//! Fixed-time extended state observer with the time switch Gamma (`control.md`; paper eqs.
+//! Fixed-time extended state observer with the time switch Gamma (`docs/design/control.md` §5; paper eqs.
 //! 37-49).
 //!
 //! e = omega - y1,

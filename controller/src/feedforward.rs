@@ -1,4 +1,4 @@
-//! Collision feedforward (paper section 3, "a moment control signal KM"; `control.md`).
+//! Collision feedforward (paper section 3, "a moment control signal KM"; `docs/design/control.md` §4).
 //!
 //! The plant's model-based estimate M̂_c of the torque the collision applies to the spacecraft
 //! (`contact.torque_est`, body frame, about the centre of mass) enters as a proportional link

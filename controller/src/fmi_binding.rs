@@ -1,5 +1,5 @@
 //! FMI 2.0 binding of the AttitudeController (co-simulation and model exchange), thin: it
-//! declares the variables of `system.md` and every parameter of [`crate::params`], and maps
+//! declares the variables of `docs/design/system.md` §6 and every parameter of [`crate::params`], and maps
 //! them onto [`Controller`]. No control law lives here.
 //!
 //! - Inputs `q[1..4]`, `w[1..3]`, `r[1..3]`, `v[1..3]`, `torque_est[1..3]`; outputs

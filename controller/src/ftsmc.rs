@@ -1,4 +1,4 @@
-//! Fast terminal sliding mode control law (`control.md`, "Control law"; paper eq. 50).
+//! Fast terminal sliding mode control law (`docs/design/control.md` §3; paper eq. 50).
 //!
 //! u = -G - J y2 - K ⊙ M̂_c - J [k3 sig^a3(S) + k4 sig^a4(S) + k5 S], with
 //! G = -omega × J omega + J([omega_e×] C omega_d - C omegȧ_d) + 2 J (Ḃ h + phi⁻¹ diag(h') q̇_v).
@@ -15,7 +15,7 @@ use crate::sliding_surface::SurfaceParams;
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ReachingUnits {
     /// k3 sig^a3(S) + ... is an angular acceleration (rad/s²), multiplied by J (the form of
-    /// `control.md`, and the default).
+    /// `docs/design/control.md` §3, and the default).
     Acceleration,
     /// k3 sig^a3(S) + ... is a torque (N m) directly (the paper's eq. 50 as printed).
     Torque,

@@ -1,5 +1,5 @@
 //! Every parameter of the controller as a named value with unit, range and description
-//! (`control.md`, "Parameters"; paper Table 1), the defaults, and the table the FMI binding
+//! (`docs/design/control.md` §9; paper Table 1), the defaults, and the table the FMI binding
 //! declares. `docs/controller.md` justifies each default the paper does not give.
 //!
 //! Table 1 as given: K = [1, 1, 1]; k1 = 10, k2 = 2, a1 = 11/5, a2 = 11/19; beta1 = 4,
@@ -244,7 +244,7 @@ real_parameters! {
     "pwpf.U_on", "1", 0.0, 1e3, "PWPF on threshold U_on; with pwpf.enabled also > pwpf.U_off", |p| p.pwpf.u_on;
     "pwpf.U_off", "1", 0.0, 1e3, "PWPF off threshold U_off; with pwpf.enabled also < pwpf.U_on", |p| p.pwpf.u_off;
     "pwpf.t_on_min", "s", 0.0, 10.0, "PWPF minimum on-time (minimum impulse bit = torque_max * t_on_min)", |p| p.pwpf.min_on_time;
-    "tow.t_start", "s", -1e9, 1e9, "start time of the tow after the start time of the experiment (system.md: 10 s)", |p| p.tow.start_time;
+    "tow.t_start", "s", -1e9, 1e9, "start time of the tow after the start time of the experiment (docs/design/system.md, section 5: 10 s)", |p| p.tow.start_time;
     "tow.duration", "s", 1e-6, 1e9, "time after tow.t_start at which the sustained tow has moved tow.distance", |p| p.tow.duration;
     "tow.distance", "m", -1e6, 1e6, "distance the sustained tow moves along tow.direction by tow.t_start + tow.duration", |p| p.tow.distance;
     "tow.ramp", "s", 1e-6, 1e9, "rise time of the tow acceleration from 0 to its held value (smoothstep)", |p| p.tow.ramp;

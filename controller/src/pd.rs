@@ -1,4 +1,4 @@
-//! Proportional-derivative attitude control, the simplest baseline (`control.md`):
+//! Proportional-derivative attitude control, the simplest baseline (`docs/design/control.md` §6):
 //! u = -Kp q_v - Kd omega_e.
 
 use nalgebra::Vector3;

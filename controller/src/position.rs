@@ -1,4 +1,4 @@
-//! Position loop for the tow (`control.md`, "Position loop"): the paper gives no position law,
+//! Position loop for the tow (`docs/design/control.md` §8): the paper gives no position law,
 //! so a PD on r - r_ref with acceleration feedforward,
 //! F = m [a_ref - kp (r - r_ref) - kd (v - v_ref)] (N, inertial), limited per axis afterwards.
 

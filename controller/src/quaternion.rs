@@ -1,5 +1,5 @@
 //! Hamilton quaternions, scalar first, `q = [q0, q1, q2, q3]`, rotating body-frame vectors into
-//! the inertial frame: `v_I = q ⊗ v_B ⊗ q*` (`system.md`, frames and conventions).
+//! the inertial frame: `v_I = q ⊗ v_B ⊗ q*` (`docs/design/system.md` §3).
 
 use nalgebra::{Matrix3, Vector3};
 

@@ -1,7 +1,7 @@
 //! The signed power sig^a(x) = |x|^a sign(x) and the boundary-layer saturation, element-wise.
 //!
 //! These are the nonlinearities of the fast terminal sliding surface, its reaching law and the
-//! fixed-time observer (`docs/controller.md`, `control.md` of the design notes).
+//! fixed-time observer (`controller/docs/controller.md`, `docs/design/control.md`).
 
 use nalgebra::Vector3;
 

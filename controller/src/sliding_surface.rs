@@ -1,4 +1,4 @@
-//! The fast terminal sliding surface with singularity avoidance (`control.md`; paper eqs. 20-27).
+//! The fast terminal sliding surface with singularity avoidance (`docs/design/control.md` §2; paper eqs. 20-27).
 //!
 //! S = omega_e + 2 phi⁻¹ h(q_v), h = k1 sig^a1(q_v) + k2 beta(q_v), with per element
 //! beta_i = sig^a2(q_i) if |q_i| >= psi, else iota1 q_i + iota2 sig²(q_i),

@@ -1,4 +1,4 @@
-//! Standard sliding mode control, the paper's baseline (`control.md`, "Baselines").
+//! Standard sliding mode control, the paper's baseline (`docs/design/control.md` §6).
 //!
 //! s = omega_e + lambda q_v, u = -G_s - J [k s + epsilon sat(s / Phi)],
 //! G_s = -omega × J omega + J([omega_e×] C omega_d - C omegȧ_d) + (lambda/2) J phi omega_e,

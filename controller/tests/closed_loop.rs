@@ -1,5 +1,5 @@
 //! Closed loop against an independent rigid-body integrator: a collision torque pulse with a
-//! feedforward estimate that is 20 % off and 20 ms late (`system.md`, "impact excursion").
+//! feedforward estimate that is 20 % off and 20 ms late (`docs/design/system.md` §9, impact excursion).
 //!
 //! Plant (written here, independent of the crate): J omegȧ = -omega × J omega + u + M_c,
 //! q̇ = ½ q ⊗ [0, omega], classical RK4 at 0.25 ms with u held over the communication step,
@@ -191,7 +191,7 @@ fn hybrid_impact_excursion_is_ten_times_smaller_than_standard_smc() {
 
 #[test]
 fn twenty_newton_metre_limit_and_ten_millisecond_step_figures() {
-    // Printed, not asserted against the paper (control.md: the advantage shrinks with limits).
+    // Printed, not asserted against the paper (docs/design/control.md §7: the advantage shrinks with limits).
     for (limit, dt) in [(20.0, 1e-3), (UNBOUNDED, 1e-2), (20.0, 1e-2)] {
         let smc = run(Mode::Smc, limit, dt);
         let hybrid = run(Mode::FfFtsmcEso, limit, dt);
