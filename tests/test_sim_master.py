@@ -22,7 +22,7 @@ from netpocket_sim.interface import FmuInterface
 from netpocket_sim.master import MasterOptions, SimulationError, communication_points, simulate
 
 PD_MODE = {"mode": 0}
-"""The real controller's PD baseline (control.md): u = -(Kp q_v + Kd w)."""
+"""The real controller's PD baseline (docs/design/control.md §6): u = -(Kp q_v + Kd w)."""
 
 
 @pytest.fixture(scope="module")

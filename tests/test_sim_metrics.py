@@ -1,4 +1,4 @@
-"""system.md's metrics against closed forms on synthetic signals (the reference test reads the
+"""The metrics of docs/design/system.md §9 against closed forms on synthetic signals (the reference test reads the
 real controller's declared tow and attitude parameters; no simulation)."""
 
 from __future__ import annotations
@@ -173,7 +173,7 @@ def _run_record(t: np.ndarray, q: np.ndarray, r: np.ndarray, force: np.ndarray, 
 
 
 def test_run_metrics_take_errors_against_the_controllers_references(controller_fmu):
-    """system.md: the attitude error from the plant quaternion against the controller's q_d,
+    """docs/design/system.md §9: the attitude error from the plant quaternion against the controller's q_d,
     the position error relative to the tow reference r0 + d n s(tau) (n normalised). The
     synthetic spacecraft follows both references exactly except for a known wobble about and
     along y; every other error component must vanish, and the metrics must be the wobble's."""

@@ -157,7 +157,7 @@ def _check_outputs(name: str, out: pathlib.Path, stdout: str, stop: float, rows_
 
 
 def _recompute(ctl_fmu, scenario: str, out: pathlib.Path, rows: dict[str, list[float]]) -> dict[str, np.ndarray]:
-    """system.md's metrics recomputed from the CSV: the attitude error 2 sign(q0) q_i (deg) of
+    """The metrics of docs/design/system.md §9 recomputed from the CSV: the attitude error 2 sign(q0) q_i (deg) of
     the plant quaternion (q_d = the controller's start value, identity) and the position error
     against the sustained tow reference of the controller's tow.* values (the scenario's, else
     the FMU's declared start values)."""
@@ -207,7 +207,7 @@ def test_capture_cli_escape_runs_on_the_real_fmus(fmus, tmp_path):
 
 def test_capture_cli_quick_scenario_holds_every_metric(fmus, tmp_path):
     """The short ``quick`` scenario through the CLI: a contact and a tow in 1.5 s, so the
-    table holds every metric of system.md (peak, jitter, RMS of attitude and position error,
+    table holds every metric of docs/design/system.md §9 (peak, jitter, RMS of attitude and position error,
     impact excursion, contact force while towing), each recomputed from the CSV."""
     stdout, wall = _capture(fmus, tmp_path, "--scenario", "quick")
     print(f"quick capture (1.5 s): {wall:.1f} s wall")

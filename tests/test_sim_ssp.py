@@ -55,7 +55,7 @@ def test_ssp_round_trip(fmus, bindings, ssp_file):
         assert zf.read("resources/NetPocket.fmu") == pathlib.Path(fmus[0]).read_bytes()
     c = read_ssp(ssp_file)
     assert set(c.connections) == set(system_wiring(plant, ctl).all)
-    # every system.md pair both FMUs declare is there: q (4), w, r, v (3 each), torque, force
+    # every docs/design/system.md §7 pair both FMUs declare is there: q (4), w, r, v (3 each), torque, force
     ends = {x.end for x in c.connections}
     assert {"q[1]", "q[4]", "w[3]", "r[2]", "v[1]", "torque[3]", "force[1]"} <= ends
     assert ("torque_est[1]" in ends) == plant.has("contact.torque_est[1]", "output")

@@ -47,7 +47,7 @@ def run_capture(
     discard_state_dir: str | Path | None = None,
     progress: Callable[[float, float, float], None] | None = None,
 ) -> CaptureRun:
-    """Run ``scenario`` on the two FMUs and compute system.md's metrics: the attitude error
+    """Run ``scenario`` on the two FMUs and compute the metrics of docs/design/system.md §9: the attitude error
     from the plant's quaternion ``sc.q`` against the controller's q_d, the position error of
     ``sc.r`` against the controller's tow reference (:func:`~.report.tow_reference_for`), and
     the capture outcome against the run's pocket (:func:`~.outcome.pocket_geometry_for`).

@@ -120,7 +120,7 @@ class SimulationResult:
             :attr:`MasterOptions.wall_limit`).
         last_time: the last time reached, s.
         message: the reason of a discard or a wall-limit stop ("" otherwise).
-        unwired: connections of system.md one FMU lacks (see :class:`~.wiring.Wiring`).
+        unwired: connections of docs/design/system.md §7 one FMU lacks (see :class:`~.wiring.Wiring`).
         logs: component name -> the FMU's log messages.
         plant: the plant's interface; controller: the controller's.
         discard_state: the file holding the discarding FMU's serialized state (see
@@ -205,13 +205,13 @@ def simulate(
     options: MasterOptions,
     wiring: Wiring | None = None,
 ) -> SimulationResult:
-    """Run the closed loop of system.md from ``options.start_time`` to ``options.stop_time``.
+    """Run the closed loop of docs/design/system.md §7 from ``options.start_time`` to ``options.stop_time``.
 
     Args:
         plant_fmu: NetPocket.fmu (or its extracted folder).
         controller_fmu: AttitudeController.fmu (or its extracted folder).
         options: see :class:`MasterOptions`.
-        wiring: the connections; system.md's (:func:`~.wiring.system_wiring`) if None.
+        wiring: the connections; those of docs/design/system.md §7 (:func:`~.wiring.system_wiring`) if None.
 
     Raises:
         ValueError: a bad option or parameter (naming it).

@@ -1,4 +1,4 @@
-"""The metrics of system.md ("Metrics"), on sampled signals.
+"""The metrics of docs/design/system.md §9, on sampled signals.
 
 Per axis, the small-angle attitude error e_i = 2 sign(q_e0) q_e,i (in deg, from the plant's
 quaternion and a reference; identity by default), with q_e = q_ref* (x) q (Hamilton, scalar

@@ -1,6 +1,6 @@
 """The metrics of one recorded run, as a flat table (for CSV rows and a Markdown report).
 
-Windows (system.md): the capture phase is [t_0, t_tow) and the tow [t_tow, t_end] (from the
+Windows (docs/design/system.md §9): the capture phase is [t_0, t_tow) and the tow [t_tow, t_end] (from the
 plant's ``phase`` output when recorded, else ``t_tow`` = 10 s); jitter, windowed RMS and tow
 force statistics are taken over the tow (or, for runs that end before it, over the second half
 of the run); the impact excursion over ``impact_window`` s after the first contact. The capture
@@ -30,7 +30,7 @@ class Windows:
     """Metric windows, s.
 
     Attributes:
-        t_tow: start of the tow when the plant does not output ``phase`` (system.md: 10 s).
+        t_tow: start of the tow when the plant does not output ``phase`` (docs/design/system.md §5: 10 s).
         impact_window: length of the impact-excursion window after the first contact.
         rms_window: length of the moving mean of the windowed RMS.
     """
@@ -149,7 +149,7 @@ def run_metrics(
     r_ref: Callable[[np.ndarray], np.ndarray] | None = None,
     pocket: PocketGeometry | None = None,
 ) -> dict[str, float | bool | str]:
-    """system.md's metrics of a recorded run (a :class:`~.master.SimulationResult`'s data),
+    """The metrics (docs/design/system.md §9) of a recorded run (a :class:`~.master.SimulationResult`'s data),
     then the capture outcome of :func:`~.outcome.outcome_metrics` against ``pocket`` (the
     plant's default pocket if None; :func:`~.outcome.pocket_geometry_for` gives a run's).
 

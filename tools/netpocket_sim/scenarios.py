@@ -2,7 +2,7 @@
 
 The built-in scenarios are TOML files in ``tools/scenarios/`` (one source of truth; JSON with
 the same keys works too): the paper's ``escape`` (target.v0 = (0, -0.005, 0) m/s) and ``spin``
-(target.w0 = (0, 2, 0) deg/s in rad/s), and the "beyond the paper" ones of system.md
+(target.w0 = (0, 2, 0) deg/s in rad/s), and the "beyond the paper" ones of docs/design/system.md §8
 (``tumble``, ``escape_spin``, ``heavy``, ``box``, ``cylinder``) plus ``escape_smc`` (the
 paper's SMC baseline). A file holds::
 

@@ -1,7 +1,7 @@
 """The system as an SSP 1.0 file: ``<name>.ssp`` (a zip) holding ``SystemStructure.ssd`` and
 ``resources/NetPocket.fmu``, ``resources/AttitudeController.fmu``.
 
-The SSD declares both FMUs as components, the connections of system.md that both declare
+The SSD declares both FMUs as components, the connections of docs/design/system.md §7 that both declare
 (:func:`~.wiring.system_wiring`), each component's connectors (the wired ones and every plant
 output, so an SSP runner records them) and, inline, the parameter bindings of a scenario (one
 ssv:ParameterSet per component, names relative to the component). It is checked against the

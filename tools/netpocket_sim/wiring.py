@@ -1,4 +1,4 @@
-"""The connections between the plant (NetPocket) and the AttitudeController (system.md, "Wiring").
+"""The connections between the plant (NetPocket) and the AttitudeController (docs/design/system.md §7).
 
 plant ``sc.q`` -> controller ``q``, ``sc.w`` -> ``w``, ``sc.r`` -> ``r``, ``sc.v`` -> ``v``,
 plant ``contact.torque_est`` -> controller ``torque_est``; controller ``torque`` -> plant
@@ -24,13 +24,13 @@ PLANT_TO_CONTROLLER: tuple[tuple[str, str], ...] = (
     ("sc.v", "v"),
     ("contact.torque_est", "torque_est"),
 )
-"""(plant output base name, controller input base name), system.md."""
+"""(plant output base name, controller input base name), docs/design/system.md §7."""
 
 CONTROLLER_TO_PLANT: tuple[tuple[str, str], ...] = (
     ("torque", "torque"),
     ("force", "force"),
 )
-"""(controller output base name, plant input base name), system.md."""
+"""(controller output base name, plant input base name), docs/design/system.md §7."""
 
 
 @dataclass(frozen=True)
@@ -90,7 +90,7 @@ def _pairs(
 
 
 def system_wiring(plant: FmuInterface, controller: FmuInterface) -> Wiring:
-    """The connections of system.md that both FMUs declare.
+    """The connections of docs/design/system.md §7 that both FMUs declare.
 
     Raises:
         ValueError: a pair exists on both sides with different sizes or types.
@@ -99,7 +99,7 @@ def system_wiring(plant: FmuInterface, controller: FmuInterface) -> Wiring:
     c2p, u2 = _pairs(controller, CONTROLLER, plant, PLANT, CONTROLLER_TO_PLANT)
     if not p2c or not c2p:
         raise ValueError(
-            "wiring: the FMUs share no connection of system.md in one direction "
+            "wiring: the FMUs share no connection of docs/design/system.md §7 in one direction "
             f"(plant->controller {len(p2c)}, controller->plant {len(c2p)})"
         )
     return Wiring(tuple(p2c), tuple(c2p), tuple(u1 + u2))
