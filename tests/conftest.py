@@ -30,7 +30,7 @@ CONTROLLER = DIST / "AttitudeController.fmu"
 
 def _require(path: pathlib.Path) -> pathlib.Path:
     if not path.is_file():
-        pytest.skip(f"{path} is missing: run tools/pack (tools/test does) first")
+        pytest.skip(f"{path} is missing: run cargo run --release -p netpocket-tools --bin pack (tools/test does) first")
     return path
 
 

@@ -15,7 +15,7 @@
 //! put a double pole at the observer bandwidth w_o (rad/s), and a step in D is recovered to
 //! (1 + w_o t) e^(-w_o t) of its size by time t (0.05 % at t = 10 / w_o). The paper's Table 1
 //! set maps gamma1 (not given; l1 used), gamma2 to t <= T and beta1, beta2 to t > T, plus eta;
-//! see `docs/controller.md` for why that mapping is a reading, not a fact.
+//! see `controller/docs/controller.md` for why that mapping is a reading, not a fact.
 
 use nalgebra::{Matrix3, Vector3};
 

@@ -2,7 +2,7 @@
 //! terminal sliding mode attitude control of the netted-pocket spacecraft, with its baselines
 //! (standard SMC, PD), the tow guidance and position loop, and actuator models.
 //!
-//! The control laws are pure Rust and know nothing of FMI; `docs/controller.md` gives the
+//! The control laws are pure Rust and know nothing of FMI; `controller/docs/controller.md` gives the
 //! equations, the parameters and the defaults with their reasons.
 
 pub mod actuators;

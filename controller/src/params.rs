@@ -1,6 +1,6 @@
 //! Every parameter of the controller as a named value with unit, range and description
 //! (`docs/design/control.md` §9; paper Table 1), the defaults, and the table the FMI binding
-//! declares. `docs/controller.md` justifies each default the paper does not give.
+//! declares. `controller/docs/controller.md` justifies each default the paper does not give.
 //!
 //! Table 1 as given: K = [1, 1, 1]; k1 = 10, k2 = 2, a1 = 11/5, a2 = 11/19; beta1 = 4,
 //! beta2 = 2, gamma2 = 7.5, eta = 15; o1 = 0.99, zeta = 1.01, a3 = 11/5, a4 = 11/19.
