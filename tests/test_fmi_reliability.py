@@ -9,9 +9,6 @@ and the footnotes of fmi2SetXXX), section 2.1.3 (status codes), section 4.2.2 (f
 encoded in tools/netpocket_sim/fmi_oracle.py independently of the FMUs' own call-sequence
 table; for outputs, the project's rule that an OK step gives finite outputs.
 
-Checks marked xfail name the items of issue 28 that are fixed on another branch (start
-time, step bounds, fmi2SetFMUstate after fmi2Error, declared-vs-enforced bounds and refusal
-messages); they are not strict, so they pass once that branch is merged.
 """
 
 from __future__ import annotations
@@ -27,14 +24,10 @@ from netpocket_sim.reliability_run import run_items
 #: Seconds without a return that count as a hang (the slowest legitimate item of this file,
 #: an initialisation and two plant steps, takes well under one second).
 TIMEOUT = 20.0
-#: The same for the hostile probes, which hang today (issue 28): short, to bound the CPU spent.
+#: The same for the hostile probes (huge steps, far start times): short, to bound the CPU spent.
 PROBE_TIMEOUT = 5.0
 #: Sequences per FMU: about 2 ms each on the controller, 90 ms on the plant.
 SEQUENCES = {"controller": 1500, "plant": 60}
-ISSUE_28_STATE = "issue 28: fmi2SetFMUstate/fmi2DeSerializeFMUstate after fmi2Error (fixed on another branch)"
-ISSUE_28_STEPS = "issue 28: step requests of any size return promptly (fixed on another branch)"
-ISSUE_28_START = "issue 28: the plant honours the start time (fixed on another branch)"
-ISSUE_28_BOUNDS = "issue 28: declared bounds accepted, every refusal names its variable (fixed on another branch)"
 
 
 @pytest.fixture(scope="module", params=["controller", "plant"])
@@ -114,18 +107,10 @@ def test_random_sequences_never_crash_hang_or_accept_an_illegal_call(sequences):
     assert s["slowest_s"] < 10.0, s["slowest"]
 
 
-def test_random_sequences_see_no_legal_call_refused_but_the_known_one(sequences):
-    """A call FMI 2.0 allows in the state reached is never refused as an illegal call
-    sequence, except fmi2SetFMUstate/fmi2DeSerializeFMUstate after fmi2Error (next test)."""
-    others = [e for e in sequences["examples"] if e["kind"] == "refused_legal"
-              and e["fn"] not in ("fmi2SetFMUstate", "fmi2DeSerializeFMUstate")]
-    assert not others, others
-
-
-@pytest.mark.xfail(strict=False, reason=ISSUE_28_STATE)
-def test_random_sequences_restore_fmu_states_after_an_error(sequences):
-    """FMI 2.0 section 2.1.3 (fmi2Error): the importer may restart from a state stored before
-    the error with fmi2SetFMUstate; section 4.2.4 allows it in the error state."""
+def test_random_sequences_see_no_legal_call_refused(sequences):
+    """A call FMI 2.0 section 4.2.4 allows in the state reached is never refused as an illegal
+    call sequence; among them fmi2SetFMUstate and fmi2DeSerializeFMUstate after fmi2Error
+    (section 2.1.3: the importer may restart from a state stored before the error)."""
     assert sequences["findings"].get("refused_legal", 0) == 0, sequences["examples"][:3]
 
 
@@ -160,26 +145,39 @@ def test_bad_values_never_crash_or_hang_and_non_finite_ones_are_refused_by_name(
             assert r["refused_at"] == "fmi2SetReal" and r["names_variable"], r
 
 
-@pytest.mark.xfail(strict=False, reason=ISSUE_28_BOUNDS + "; today e.g. target.r0 = 1e300 is accepted")
 def test_an_accepted_bad_value_gives_finite_outputs_after_every_ok_step(bad_value_sample):
     """A value the FMU accepts must give a physical state: after an OK step every Real output
     is readable and finite (a value that cannot must be refused with its name)."""
     assert all(r["finite"] for r in bad_value_sample), [r for r in bad_value_sample if not r["finite"]]
 
 
-@pytest.mark.xfail(strict=False, reason=ISSUE_28_BOUNDS)
 def test_every_refusal_of_a_bad_value_names_its_variable(bad_value_sample):
     unnamed = [r for r in bad_value_sample if not r["names_variable"]]
     assert not unnamed, unnamed[:3]
 
 
-@pytest.mark.xfail(strict=False, reason=ISSUE_28_BOUNDS)
 def test_declared_bounds_are_accepted(fmu):
     """FMI 2.0 section 2.2.7: min and max are inclusive; a value at a declared bound is inside
-    the range the FMU declares it is designed for (first 12 bounded variables per FMU)."""
+    the range the FMU declares it is designed for (first 12 bounded variables per FMU). The one
+    exception is a constraint between variables, which min and max cannot express: a bound may
+    be refused with the other variables at their starts only if the refusal names another
+    variable and the description of one of the two states the constraint ("jointly ...
+    <the other's name>")."""
     names = sorted({c["var"] for c in rl.bad_value_cases(fmu[2]) if c["label"] in ("min", "max")})[:12]
     results = _bad_values(fmu, lambda c: c["label"] in ("min", "max") and c["var"] in names)
-    refused = [(r["var"], r["label"], r["message"][-120:]) for r in results if r["refused_at"]]
+    descriptions = {v.name: v.description or "" for v in fmu[2].md.modelVariables}
+
+    def joint(r) -> bool:
+        var = r["var"]
+        for other, text in descriptions.items():
+            if other == var or other not in r["message"]:
+                continue
+            mine = descriptions[var]
+            if ("jointly" in mine and other in mine) or ("jointly" in text and var in text):
+                return True
+        return False
+
+    refused = [(r["var"], r["label"], r["message"][-120:]) for r in results if r["refused_at"] and not joint(r)]
     assert not refused, refused
 
 
@@ -193,18 +191,15 @@ def _probe(d: str, probe: dict) -> dict:
     return out.results[0]
 
 
-@pytest.mark.xfail(strict=False, reason=ISSUE_28_STEPS)
 def test_a_huge_communication_step_returns_promptly(fmu):
     """fmi2DoStep(0, 1e9 s): any status, but within the timeout."""
     _probe(fmu[1], {"h": 1e9})
 
 
-@pytest.mark.xfail(strict=False, reason=ISSUE_28_STEPS)
 def test_an_internal_step_at_its_floor_returns_promptly(plant_dir):
     _probe(str(plant_dir), {"set": {"solver.step": 5e-324}})
 
 
-@pytest.mark.xfail(strict=False, reason=ISSUE_28_START)
 @pytest.mark.parametrize("t0", [2.0, 8.9])
 def test_a_run_started_at_t0_takes_the_internal_steps_of_one_started_at_0(plant_dir, t0):
     """FMI 2.0 section 4.2.1 (fmi2SetupExperiment): the slave's time starts at startTime; the

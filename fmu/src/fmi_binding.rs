@@ -280,7 +280,7 @@ pub static REAL_PARAMETERS: &[RealParameter] = &[
     real!("rod.t_close", "s", 0.1, 1e4, false, "closing duration t_close of the rods' quintic profile, which starts at the start time of the experiment", scalar plant.rods.t_close),
     real!("sequence.t_tow_start", "s", 0.0, 1e6, true, "start of the tow phase after the start time of the experiment (phase = 1 from then on)", scalar plant.sequence.t_tow_start),
     real!("net.thread_diameter", "m", 1e-5, 0.1, false, "thread diameter d of the net; jointly below net.mesh_spacing", scalar plant.net.thread_diameter),
-    real!("net.mesh_spacing", "m", 1e-3, 1.0, false, "spacing s between the threads of the net", scalar plant.net.mesh_spacing),
+    real!("net.mesh_spacing", "m", 1e-3, 1.0, false, "spacing s between the threads of the net; jointly above net.thread_diameter", scalar plant.net.mesh_spacing),
     real!("net.youngs_modulus", "Pa", 1e6, 1e12, false, "Young's modulus E of the thread (Kevlar 49: 124 GPa)", scalar plant.net.youngs_modulus),
     real!("net.density", "kg/m3", 10.0, 1e5, false, "density of the thread (Kevlar 49: 1440 kg/m3)", scalar plant.net.density),
     real!("net.shear_fraction", "", 0.0, 1.0, false, "in-plane shear stiffness of the equivalent plate as a fraction of A11", scalar plant.net.shear_fraction),
