@@ -362,10 +362,11 @@ NOTES = (
     "'{\"kind\": \"sequences\", \"dir\": \"<extracted FMU>\", \"items\": [SEED]}'` prints its "
     "findings. \"Legal refused\" counts calls the FMU refused as an illegal call sequence in a "
     "state where FMI 2.0 section 4.2.4 allows them; \"hang\" is a call with no return within the "
-    "timeout (the worker is then killed and the next item runs in a new one). The hostile "
-    "probes, the refusals not naming the variable, the declared bounds refused and the "
-    "non-finite outputs after an accepted bad value are the items of issue 28 that "
-    "tests/test_fmi_reliability.py marks xfail; the short version of this suite is that file."
+    "timeout (the worker is then killed and the next item runs in a new one). \"Declared bound "
+    "refused\" counts every refusal of a value at its min or max with the other variables at "
+    "their starts, including those a constraint between variables explains (stated in the "
+    "descriptions, \"jointly ...\"); tests/test_fmi_reliability.py, the short version of this "
+    "suite, accepts only those."
 )
 
 
