@@ -33,6 +33,13 @@ def test_only_a_terminal_gets_a_progress_line():
     text = tty.getvalue()
     # rewritten in place (carriage returns), ended with a newline at the stop time
     assert text.count("\r") == 2 and text.endswith("\n") and "t = 2.00 of 2 s (100 %)" in text
+    # a finished line needs no closing: close() adds nothing; a line left open is ended once
+    p.close()
+    assert tty.getvalue() == text
+    p(1.0, 0.0, 2.0)
+    p.close()
+    p.close()
+    assert tty.getvalue().endswith("(50 %), wall 0 s, about 0 s left\n") and tty.getvalue().count("\n") == 2
 
 
 def test_updates_are_throttled_but_the_last_one_is_shown():

@@ -379,16 +379,19 @@ def run_convergence(
         s = scenario.with_parameters(plant={"net.n_around": mesh.n_around, "net.n_along": mesh.n_along})
         started = time.perf_counter()
         line = run_progress(f"mesh {mesh.label}") if run_progress is not None else None
+        end_line = getattr(line, "close", lambda: None)
         try:
             run = run_capture(
                 plant_fmu, controller_fmu, s, stop_time=stop_time, step_size=step_size,
                 scheme=scheme, wall_limit=wall_limit, progress=line,
             )
         except Exception as exc:  # noqa: BLE001 - a failing mesh is a result of the study
+            end_line()
             wall = time.perf_counter() - started
             runs.append(MeshRun(mesh, "failed", wall, message=f"{type(exc).__name__}: {exc}"))
             progress(f"    failed after {wall:.1f} s: {type(exc).__name__}: {exc}")
         else:
+            end_line()
             if keep_data is not None:
                 keep_data(mesh, run.result.data)
             t, force, depth = _histories(run.result.data, pocket)

@@ -47,10 +47,11 @@ class TerminalProgress:
         self.width = len(text)
         if t >= t_end:
             self.stream.write("\n")
+            self.width = 0
         self.stream.flush()
 
     def close(self) -> None:
-        """End the line (a run that stopped before its end leaves it open)."""
+        """End the line if a run stopped before its end left it open (else nothing)."""
         if self.width:
             self.stream.write("\n")
             self.stream.flush()
