@@ -8,12 +8,15 @@
 //! `es` (element size, m; default 1), `t_end` (s, 20), `dt` (communication step, s, 0.05),
 //! `print` (s, 0.25), `winch` (0/1), `wt`, `wstart`, `wramp` (cord tension N, start s, ramp s),
 //! `tx`, `ty`, `tvx`, `tvy`, `twy` (target start position m, velocity m/s, spin rad/s),
+//! `band`, `comp`, `nb`, `beta` (the net's slack band, compression fraction, buckling load
+//! N/m, Rayleigh damping s), `rho` (the step's rho_inf),
 //! `rtip` (m), `e` (restitution), `mu` (friction), `vs` (stick speed, m/s), `h` (internal
 //! step, s), `anderson`, `samples`, `vtk=DIR` (ParaView frames every 0.5 s), `nodes=1`
 //! (print the net node nearest to the target; `node=K` a given one), `trace=1` (every Newton
 //! iteration to stderr), `rows=R1,R2,..` (the net node, coordinate and node sets of each
 //! Newton row, printed at the start) and `fdcheck=1` (compare the Newton matrix with central
-//! differences of the residual at the end).
+//! differences of the residual at the end), `load=FILE` (start from a state that `save=FILE`
+//! wrote at the end of an earlier run of the same parameters; `t_end` stays absolute).
 use netpocket::capture::params::{NetParams, PlantParams};
 use netpocket::plant::Plant;
 
@@ -37,6 +40,11 @@ fn main() {
         net,
         ..PlantParams::default()
     };
+    p.net.slack_band = get("band", p.net.slack_band);
+    p.net.rayleigh_beta = get("beta", p.net.rayleigh_beta);
+    p.solver.rho_inf = get("rho", p.solver.rho_inf);
+    p.net.compression_fraction = get("comp", p.net.compression_fraction);
+    p.net.buckling_load = get("nb", p.net.buckling_load);
     p.winch.enabled = get("winch", 1.0) > 0.5;
     p.winch.hold_tension = get("wt", p.winch.hold_tension);
     p.winch.t_start = get("wstart", p.winch.t_start);
@@ -59,6 +67,15 @@ fn main() {
         p.vtk.interval = 0.5;
     }
     let mut plant = Plant::new(p).unwrap();
+    let path_arg = |key: &str| {
+        std::env::args().find_map(|a| a.strip_prefix(&format!("{key}=")).map(String::from))
+    };
+    if let Some(file) = path_arg("load") {
+        let bytes = std::fs::read(&file).expect("load: readable state file");
+        plant
+            .read_state(&bytes)
+            .expect("load: a state of these parameters");
+    }
     if let Some(rows) = std::env::args().find_map(|a| a.strip_prefix("rows=").map(String::from)) {
         describe_rows(&plant, &rows);
     }
@@ -66,11 +83,12 @@ fn main() {
     let dt = get("dt", 0.05);
     let every = get("print", 0.25);
     let n = (t_end / dt).round() as usize;
+    let k0 = (plant.time() / dt).round() as usize;
     let clock = std::time::Instant::now();
     let mut max_f: f64 = 0.0;
     let mut max_face: f64 = 0.0;
     println!("t sc_y tg_y depth radial dvy Fc_max Fface_max pts winchT");
-    for k in 1..=n {
+    for k in k0 + 1..=n {
         let (f, tq) = pd_loop::pd(&plant);
         plant.set_inputs(f, tq).unwrap();
         if let Err(e) = plant.step_to(k as f64 * dt) {
@@ -121,6 +139,11 @@ fn main() {
             max_f = 0.0;
             max_face = 0.0;
         }
+    }
+    if let Some(file) = path_arg("save") {
+        let mut w = netpocket::capture::state_bytes::StateWriter::default();
+        plant.write_state(&mut w);
+        std::fs::write(&file, &w.bytes).expect("save: writable state file");
     }
     if get("fdcheck", 0.0) > 0.5 {
         fd_check(&plant);

@@ -100,8 +100,10 @@ impl<S: ImplicitSystem> std::fmt::Debug for DynamicSolver<S> {
 }
 
 impl<S: ImplicitSystem> DynamicSolver<S> {
-    /// Builds the pattern and the symbolic factorisation, starts at `time` (s) at rest (zero
-    /// velocities), and computes consistent initial accelerations `M a0 = -g(q0, 0, t0)`.
+    /// Builds the pattern and the symbolic factorisation, starts at `time` (s) with the
+    /// system's own initial velocities ([`ImplicitSystem::initial_velocity`]: at rest for a
+    /// net, the target's velocity and rates for a net and a target), and computes consistent
+    /// initial accelerations `M a0 = -g(q0, v0, t0)`.
     pub fn new(
         system: S,
         time: f64,
@@ -113,7 +115,8 @@ impl<S: ImplicitSystem> DynamicSolver<S> {
     }
 
     /// As [`DynamicSolver::new`] with initial velocities `velocity` (length `dof_count`; at the
-    /// prescribed DOFs the prescribed velocity wins after the first step).
+    /// prescribed DOFs the prescribed velocity wins after the first step) instead of the
+    /// system's; `None` takes the system's.
     pub fn with_velocity(
         mut system: S,
         time: f64,
@@ -140,7 +143,7 @@ impl<S: ImplicitSystem> DynamicSolver<S> {
                 return Err(AncfError::invalid("velocity", "non-finite"))
             }
             Some(v) => v.to_vec(),
-            None => vec![0.0; n],
+            None => system.initial_velocity(),
         };
         let motion = vec![PrescribedMotion::default(); core.prescribed.len()];
         let mut s = Self {

@@ -112,6 +112,13 @@ pub trait ImplicitSystem {
     /// Evaluates the residual (and the matrix if requested) at the current configuration.
     fn evaluate(&mut self, evaluation: &mut Evaluation<'_>) -> Result<(), AncfError>;
 
+    /// The velocities the system starts with (length `n`), which [`crate::ancf::dynamics::DynamicSolver::new`]
+    /// starts from: a system that carries velocities of its own (a rigid body's) writes them
+    /// here, so that they are not lost. Default: at rest.
+    fn initial_velocity(&self) -> Vec<f64> {
+        vec![0.0; self.dof_count()]
+    }
+
     /// Called after each converged step or static solve with the reactions at the prescribed DOFs
     /// (same order as `prescribed_dofs`), so a system can keep them. Default: ignore.
     fn store_reactions(&mut self, _reactions: &[f64]) {}

@@ -767,6 +767,14 @@ impl ImplicitSystem for NetTargetSystem {
         self.net.prescribed_dofs()
     }
 
+    /// The net's, then the target's velocity (inertial) and body rates from its state.
+    fn initial_velocity(&self) -> Vec<f64> {
+        let mut v = self.net.initial_velocity();
+        v.extend_from_slice(self.target_state.velocity.as_slice());
+        v.extend_from_slice(self.target_state.body_rates.as_slice());
+        v
+    }
+
     fn prescribed_motion(
         &mut self,
         time: f64,
@@ -1139,6 +1147,40 @@ mod tests {
         let err = h.sys.checked_report().unwrap_err();
         assert!(matches!(err, ContactError::Tunnelling { penetration, .. } if penetration > 0.05));
         assert!(err.to_string().contains("contact.max_penetration"));
+    }
+
+    #[test]
+    fn a_solver_built_without_velocities_starts_from_the_target_s_own() {
+        use crate::ancf::dynamics::GeneralizedAlpha;
+        use crate::ancf::newton::NewtonOptions;
+        // The target 3 m above the plate (no contact, no load) with a velocity and body rates
+        // of its own: in free flight it moves x0 + v0 t and turns by about |w0| t.
+        let mut sys = system(Friction::default(), Vector3::new(1.0, 1.0, 3.0));
+        let (v0, w0) = (Vector3::new(0.2, -0.1, 0.3), Vector3::new(0.0, 0.0, 0.5));
+        sys.target_state.velocity = v0;
+        sys.target_state.body_rates = w0;
+        let (x0, q0) = (sys.target_state.position, sys.target_state.orientation);
+        let (h, steps) = (1e-3, 10);
+        let opts = NewtonOptions::default();
+        let mut solver =
+            DynamicSolver::new(sys, 0.0, h, GeneralizedAlpha::new(0.8).unwrap(), opts).unwrap();
+        for _ in 0..steps {
+            step_coupled(&mut solver).unwrap();
+        }
+        let t = h * steps as f64;
+        let s = solver.system().target_state();
+        assert!(
+            (s.position - (x0 + v0 * t)).norm() < 1e-9,
+            "position {:?}, expected {:?}",
+            s.position,
+            x0 + v0 * t
+        );
+        let turned = q0.angle_to(&s.orientation);
+        assert!(
+            (turned - w0.norm() * t).abs() < 1e-3 * w0.norm() * t,
+            "turned {turned} rad, expected {}",
+            w0.norm() * t
+        );
     }
 
     #[test]
