@@ -215,6 +215,44 @@ pub fn gauss_point_strains(
     (eps, [kr[0] - k0[0], kr[1] - k0[1], kr[2] - k0[2]])
 }
 
+/// How the Kelvin-Voigt membrane damping resultant is formed.
+#[derive(Clone, Copy, Debug)]
+pub enum MembraneDamping<'a> {
+    /// `beta (∂N/∂eps)(eps) eps_dot`: the tangent times the strain rate, both at the
+    /// evaluation point.
+    Tangent,
+    /// `beta (N(eps) - N_0) / elapsed`: the change of the elastic resultant since the step's
+    /// start (`start[g]` = `N_0` at Gauss point `g`, N/m) over the time since then (`elapsed`,
+    /// s), the stress rate of the step. It tends to the tangent form as the step shrinks,
+    /// dissipates `beta (ΔN·Δeps) / elapsed >= 0` for a monotone law, and is as smooth in the
+    /// coordinates as the law itself (the tangent form carries the tangent's own rate of
+    /// change, which on the slack/taut switch is A11/slack_band).
+    StressRate {
+        start: &'a [[f64; 3]; N_GAUSS],
+        elapsed: f64,
+    },
+}
+
+/// The elastic membrane resultants `N(eps)` (N/m) at every Gauss point of an element in
+/// configuration `e`: the `start` of [`MembraneDamping::StressRate`].
+pub fn membrane_resultants<M: PlateMaterial>(
+    table: &ElementTable,
+    reference: &ElementReference,
+    material: &M,
+    e: &ElementCoords,
+) -> [[f64; 3]; N_GAUSS] {
+    std::array::from_fn(|g| {
+        let m = &reference.metric[g];
+        let [rx, ry, ..] = gradients(&table.gauss[g], e);
+        let eps = [
+            0.5 * (rx.dot(&rx) - m[0]),
+            0.5 * (ry.dot(&ry) - m[1]),
+            rx.dot(&ry) - m[2],
+        ];
+        material.membrane(&eps).0
+    })
+}
+
 /// The strain energy of one element (J).
 pub fn strain_energy(
     table: &ElementTable,
@@ -297,7 +335,19 @@ pub fn internal_force_with(
 ) -> f64 {
     with_tangent_pairs(|pairs| {
         forces_and_energy(
-            table, reference, material, e, e_dot, beta, force, tangent, bending, true, false, pairs,
+            table,
+            reference,
+            material,
+            e,
+            e_dot,
+            beta,
+            MembraneDamping::Tangent,
+            force,
+            tangent,
+            bending,
+            true,
+            false,
+            pairs,
         )
     })
 }
@@ -316,13 +366,15 @@ pub fn element_force<M: PlateMaterial>(
     e: &ElementCoords,
     e_dot: Option<&ElementCoords>,
     beta: f64,
+    damping: MembraneDamping,
     force: &mut ElementVector,
     tangent: Option<(&mut ElementMatrix, TangentRequest)>,
     bending: BendingTangent,
     pairs: &mut TangentPairs,
 ) {
     forces_and_energy(
-        table, reference, material, e, e_dot, beta, force, tangent, bending, false, true, pairs,
+        table, reference, material, e, e_dot, beta, damping, force, tangent, bending, false, true,
+        pairs,
     );
 }
 
@@ -338,6 +390,7 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
     e: &ElementCoords,
     e_dot: Option<&ElementCoords>,
     beta: f64,
+    damping: MembraneDamping,
     force: &mut ElementVector,
     tangent: Option<(&mut ElementMatrix, TangentRequest)>,
     bending: BendingTangent,
@@ -398,12 +451,26 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
                 kapd[i] = k.nhat.dot(&rd[i]) + ux[i].dot(&ryd) - uy[i].dot(&rxd);
             }
             kapd[2] *= 2.0;
-            if tangent.is_some() {
-                damping_rate = material.membrane_tangent_rate(&eps, &epsd);
+            match damping {
+                MembraneDamping::Tangent => {
+                    if tangent.is_some() {
+                        damping_rate = material.membrane_tangent_rate(&eps, &epsd);
+                    }
+                    for i in 0..3 {
+                        for j in 0..3 {
+                            nres[i] += beta * cm[i][j] * epsd[j];
+                        }
+                    }
+                }
+                MembraneDamping::StressRate { start, elapsed } => {
+                    let elastic = nres;
+                    for i in 0..3 {
+                        nres[i] += beta * (elastic[i] - start[g][i]) / elapsed;
+                    }
+                }
             }
             for i in 0..3 {
                 for j in 0..3 {
-                    nres[i] += beta * cm[i][j] * epsd[j];
                     mres[i] += beta * cb[i][j] * kapd[j];
                 }
             }
@@ -449,12 +516,19 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
         }
         let mat_coef = w * (req.stiffness + req.damping * beta);
         let geo_coef = w * req.stiffness;
-        // Membrane material matrix: C for the elastic and the velocity parts, plus the damping
-        // resultant's position derivative beta D.
+        // Membrane material matrix: C for the elastic and the damping parts (velocity tangent
+        // beta C and position derivative beta D of the tangent form; position derivative
+        // beta C / elapsed of the stress-rate form).
+        let membrane_coef = match (e_dot, damping) {
+            (Some(_), MembraneDamping::StressRate { elapsed, .. }) if beta != 0.0 => {
+                w * req.stiffness * (1.0 + beta / elapsed)
+            }
+            _ => mat_coef,
+        };
         let mut cme = [[0.0; 3]; 3];
         for i in 0..3 {
             for j in 0..3 {
-                cme[i][j] = mat_coef * cm[i][j] + geo_coef * beta * damping_rate[i][j];
+                cme[i][j] = membrane_coef * cm[i][j] + geo_coef * beta * damping_rate[i][j];
             }
         }
         let exact = bending == BendingTangent::Exact;
@@ -985,6 +1059,145 @@ mod tests {
                 let fd = (fp[i] - f0[i]) / 1e-3;
                 assert!((fd - c[i][d]).abs() <= 1e-6 * cscale);
             }
+        }
+    }
+
+    /// The plant's net law (slack band 1e-3, shear 1e-3, N_b = 5 N/m) on a 1 m element strained
+    /// inside the slack band, where the tangent changes fastest.
+    fn slack_band_case() -> (NetPlate, ElementTable, ElementReference, ElementCoords) {
+        let net = NetPlate::with_regularisation(
+            1e-3,
+            0.05,
+            NetPlate::KEVLAR_E,
+            NetPlate::KEVLAR_DENSITY,
+            1e-2,
+            1e-3,
+            1e-3,
+            1e-2,
+        )
+        .unwrap()
+        .with_buckling_load(5.0)
+        .unwrap();
+        let t = ElementTable::new(1.0, 1.0);
+        let e0 = flat_coords(1.0, 1.0);
+        let r = ElementReference::new(&t, &e0).unwrap();
+        (net, t, r, perturbed(&e0, 1e-4, 1.0004))
+    }
+
+    /// The force of `e` with velocities `v` and damping `beta` in the given form.
+    fn damped_force(
+        case: &(NetPlate, ElementTable, ElementReference, ElementCoords),
+        e: &ElementCoords,
+        v: &ElementCoords,
+        beta: f64,
+        damping: MembraneDamping,
+        tangent: Option<(&mut ElementMatrix, TangentRequest)>,
+    ) -> ElementVector {
+        let (net, t, r, _) = case;
+        let mut f = [0.0; N_DOF];
+        with_tangent_pairs(|pairs| {
+            element_force(
+                t,
+                r,
+                net,
+                e,
+                Some(v),
+                beta,
+                damping,
+                &mut f,
+                tangent,
+                BendingTangent::Exact,
+                pairs,
+            )
+        });
+        f
+    }
+
+    #[test]
+    fn stress_rate_damping_tends_to_the_tangent_form_as_the_step_shrinks() {
+        // From e0 moving at v for tau: (N(eps(e0 + tau v)) - N(eps(e0))) / tau is the stress
+        // rate C(eps) eps_dot to O(tau); the damping forces of the two forms agree to O(tau).
+        let case = slack_band_case();
+        let e0 = case.3;
+        let v = wobbly_velocities(0.5, 300);
+        let beta = 1e-3;
+        let start = membrane_resultants(&case.1, &case.2, &case.0, &e0);
+        let zero = [[0.0; 3]; N_SHAPE];
+        let mut gaps = Vec::new();
+        for tau in [1e-7, 1e-8] {
+            let mut e = e0;
+            for s in 0..N_SHAPE {
+                for c in 0..3 {
+                    e[s][c] += tau * v[s][c];
+                }
+            }
+            let elastic = damped_force(&case, &e, &zero, 0.0, MembraneDamping::Tangent, None);
+            let tangent = damped_force(&case, &e, &v, beta, MembraneDamping::Tangent, None);
+            let rate = MembraneDamping::StressRate {
+                start: &start,
+                elapsed: tau,
+            };
+            let stress_rate = damped_force(&case, &e, &v, beta, rate, None);
+            let (mut gap, mut size) = (0.0f64, 0.0f64);
+            for i in 0..N_DOF {
+                gap = gap.max((stress_rate[i] - tangent[i]).abs());
+                size = size.max((tangent[i] - elastic[i]).abs());
+            }
+            assert!(size > 0.0);
+            gaps.push(gap / size);
+        }
+        // First order: ten times shorter, about ten times closer.
+        assert!(gaps[0] < 1e-2, "{gaps:?}");
+        assert!(gaps[1] < 0.2 * gaps[0], "{gaps:?}");
+    }
+
+    #[test]
+    fn stress_rate_damping_tangent_is_its_position_jacobian() {
+        // With the slopes at rest only the membrane's stress-rate damping moves with e: the
+        // tangent (stiffness coefficient 1) is the exact Jacobian of the whole force.
+        let case = slack_band_case();
+        let e = case.3;
+        let start = membrane_resultants(&case.1, &case.2, &case.0, &flat_coords(1.0, 1.0));
+        let rate = MembraneDamping::StressRate {
+            start: &start,
+            elapsed: 2.5e-3,
+        };
+        let rest = [[0.0; 3]; N_SHAPE];
+        let beta = 1e-3;
+        let mut k = [[0.0; N_DOF]; N_DOF];
+        let req = TangentRequest {
+            stiffness: 1.0,
+            damping: 0.0,
+        };
+        damped_force(&case, &e, &rest, beta, rate, Some((&mut k, req)));
+        let kscale = k.iter().flatten().fold(0.0f64, |x, y| x.max(y.abs()));
+        let step = 1e-9;
+        let mut worst: f64 = 0.0;
+        for d in 0..N_DOF {
+            let (mut ep, mut em) = (e, e);
+            ep[d / 3][d % 3] += step;
+            em[d / 3][d % 3] -= step;
+            let fp = damped_force(&case, &ep, &rest, beta, rate, None);
+            let fm = damped_force(&case, &em, &rest, beta, rate, None);
+            for i in 0..N_DOF {
+                worst = worst.max(((fp[i] - fm[i]) / (2.0 * step) - k[i][d]).abs());
+            }
+        }
+        assert!(worst <= 1e-6 * kscale, "worst {worst:.3e} of {kscale:.3e}");
+    }
+
+    #[test]
+    fn the_net_law_is_monotone_so_the_stress_rate_damping_dissipates() {
+        // The stress-rate damping's work at a Gauss point over a step is
+        // beta (N(eps1) - N(eps0))·(eps1 - eps0) / elapsed: at least 0 when the law is monotone.
+        let (net, ..) = slack_band_case();
+        let strain = |i: usize| 3e-3 * wobble(i);
+        for k in 0..2000 {
+            let a = [strain(6 * k), strain(6 * k + 1), strain(6 * k + 2)];
+            let b = [strain(6 * k + 3), strain(6 * k + 4), strain(6 * k + 5)];
+            let (na, nb) = (net.membrane(&a).0, net.membrane(&b).0);
+            let work: f64 = (0..3).map(|i| (na[i] - nb[i]) * (a[i] - b[i])).sum();
+            assert!(work >= 0.0, "{a:?} {b:?}: {work}");
         }
     }
 }

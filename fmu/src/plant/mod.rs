@@ -44,11 +44,12 @@ use std::sync::Arc;
 use nalgebra::{Matrix3, SMatrix, Vector3};
 
 use crate::ancf::element::{
-    element_force, strain_energy, with_tangent_pairs, BendingTangent, ElementMatrix, ElementVector,
-    TangentRequest,
+    element_force, membrane_resultants, strain_energy, with_tangent_pairs, BendingTangent,
+    ElementMatrix, ElementVector, MembraneDamping, TangentRequest,
 };
 use crate::ancf::material::{NetPlate, PlateMaterial};
 use crate::ancf::mesh::{Mesh, MeshElement, PocketGeometry};
+use crate::ancf::shape::N_GAUSS;
 use crate::ancf::tangent_product::TangentPairs;
 use crate::capture::params::{ParamError, PlantParams, TargetShape};
 use crate::capture::sequence::Phase;
@@ -1371,6 +1372,23 @@ impl Plant {
             stiffness: h * th * th,
             damping: th,
         };
+        // The net's membrane damping in its stress-rate form (`MembraneDamping::StressRate`,
+        // docs/design/net-physics.md §1): the resultants' change from the step's start to the
+        // θ-point over θ h, as smooth in the coordinates as the law. The tangent form's position
+        // derivative, A11 / slack_band on the slack/taut switch, stalled Newton on the finer
+        // meshes at every step length.
+        let damping_start = Arc::new(
+            (0..self.mesh.elements.len())
+                .map(|el| {
+                    membrane_resultants(
+                        &self.mesh.tables[self.mesh.elements[el].table],
+                        &self.mesh.element_references[el],
+                        &self.material,
+                        &self.mesh.element_coords(&s0.x, el),
+                    )
+                })
+                .collect(),
+        );
         let net = NetElements {
             mesh: self.mesh.clone(),
             material: self.material.clone(),
@@ -1378,6 +1396,8 @@ impl Plant {
             rho,
             h,
             req,
+            damping_start,
+            damping_elapsed: th * h,
         };
         let (xt, vt) = (Arc::new(xt), Arc::new(vt));
         let tgt = s0.target.advanced(
@@ -1961,6 +1981,21 @@ struct NetElements {
     /// Step (s).
     h: f64,
     req: TangentRequest,
+    /// The elastic membrane resultants of every element at the step's start (N/m per Gauss
+    /// point), for the stress-rate damping.
+    damping_start: Arc<Vec<[[f64; 3]; N_GAUSS]>>,
+    /// The time from the step's start to the θ-point, θ h (s).
+    damping_elapsed: f64,
+}
+
+impl NetElements {
+    /// The membrane damping of element `el`: its stress rate over the step to the θ-point.
+    fn damping(&self, el: usize) -> MembraneDamping<'_> {
+        MembraneDamping::StressRate {
+            start: &self.damping_start[el],
+            elapsed: self.damping_elapsed,
+        }
+    }
 }
 
 impl NetElements {
@@ -2137,6 +2172,7 @@ fn element_run(
             &e,
             Some(&ed),
             net.beta,
+            net.damping(el),
             &mut f,
             Some((&mut *k, net.req)),
             NEWTON_BENDING_TANGENT,
@@ -2181,6 +2217,7 @@ fn element_forces(
             &net.mesh.element_coords(xt, el),
             Some(&net.mesh.element_coords(vt, el)),
             net.beta,
+            net.damping(el),
             f,
             None,
             NEWTON_BENDING_TANGENT,
