@@ -965,25 +965,7 @@ mod tests {
     fn damped_stiffness_tangent_is_position_jacobian_on_the_slack_switch() {
         // Strains inside the 1e-3 slack band, where the membrane tangent changes fastest: the
         // damping resultant beta C(eps) eps_dot has a large position derivative beta D.
-        // The plant's regularisation: slack band 1e-3, shear 1e-3, N_b = 5 N/m.
-        let net = NetPlate::with_regularisation(
-            1e-3,
-            0.05,
-            NetPlate::KEVLAR_E,
-            NetPlate::KEVLAR_DENSITY,
-            1e-2,
-            1e-3,
-            1e-3,
-            1e-2,
-        )
-        .unwrap()
-        .with_buckling_load(5.0)
-        .unwrap();
-        let (a, b) = (1.0, 1.0);
-        let t = ElementTable::new(a, b);
-        let e0 = flat_coords(a, b);
-        let r = ElementReference::new(&t, &e0).unwrap();
-        let e = perturbed(&e0, 1e-4, 1.0004);
+        let (net, t, r, e) = slack_band_case();
         let v = wobbly_velocities(0.5, 200);
         let beta = 1e-3;
         let force = |e: &ElementCoords| {
