@@ -5,6 +5,18 @@
 //! The control laws are pure Rust and know nothing of FMI; `controller/docs/controller.md` gives the
 //! equations, the parameters and the defaults with their reasons.
 
+// The shipped library prints nothing and reads no environment variable (docs/design/fmi.md
+// §5): its messages go to the importer's logger. Test modules may print.
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::print_stdout,
+        clippy::print_stderr,
+        clippy::dbg_macro,
+        clippy::disallowed_methods
+    )
+)]
+
 pub mod actuators;
 pub mod control_error;
 pub mod controller;

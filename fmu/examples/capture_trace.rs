@@ -2,18 +2,18 @@
 //! tow), printing where the target is in the pocket every `print` seconds: time, spacecraft
 //! and target y (m), depth and radial offset in the pocket (m), target-minus-spacecraft
 //! velocity along y_B (m/s), the largest net-target and face-target forces since the last line
-//! (N), the contact points and the cord tension (N).
+//! (N), the contact points and the cord tension (N); at the end the wall time and the Newton
+//! iterations, factorisations and retries of the run.
 //!
-//! `cargo run --release -p netpocket --example capture_trace -- key=value ...` with keys
-//! `es` (element size, m; default 1), `t_end` (s, 20), `dt` (communication step, s, 0.05),
-//! `print` (s, 0.25), `winch` (0/1), `wt`, `wstart`, `wramp` (cord tension N, start s, ramp s),
-//! `tx`, `ty`, `tvx`, `tvy`, `twy` (target start position m, velocity m/s, spin rad/s),
-//! `rtip` (m), `e` (restitution), `mu` (friction), `vs` (stick speed, m/s), `h` (internal
-//! step, s), `anderson`, `samples`, `vtk=DIR` (ParaView frames every 0.5 s), `nodes=1`
-//! (print the net node nearest to the target; `node=K` a given one), `trace=1` (every Newton
-//! iteration to stderr), `rows=R1,R2,..` (the net node, coordinate and node sets of each
-//! Newton row, printed at the start) and `fdcheck=1` (compare the Newton matrix with central
-//! differences of the residual at the end).
+//! `cargo run --release -p netpocket --example capture_trace -- key=value ...`; `--help` lists
+//! the keys ([`KEYS`]): the mesh, the run's length and steps, the winch, the target's start,
+//! contact, net and solver parameters, the roundoff ensemble member of the escape bench,
+//! ParaView frames, the nearest net node, the Newton trace (to stderr), the Newton rows and a
+//! finite-difference check of the Newton matrix at the end. The defaults are the escape
+//! scenario on the 1 m mesh; `es=2` is the 2 m mesh of the escape bench.
+use std::collections::HashMap;
+use std::process::ExitCode;
+
 use netpocket::capture::params::{NetParams, PlantParams};
 use netpocket::plant::Plant;
 
@@ -23,48 +23,203 @@ use nalgebra::Vector3;
 #[allow(dead_code)]
 mod pd_loop;
 
-fn main() {
-    let args: std::collections::HashMap<String, f64> = std::env::args()
-        .skip(1)
-        .filter_map(|a| {
-            let (k, v) = a.split_once('=')?;
-            Some((k.to_string(), v.parse().ok()?))
-        })
-        .collect();
-    let get = |k: &str, d: f64| *args.get(k).unwrap_or(&d);
-    let net = NetParams::with_element_size(get("es", 1.0));
+/// Every key, with its meaning and default (`--help`); a key not listed is refused.
+const KEYS: [(&str, &str); 39] = [
+    ("es", "element size of the net, m (1)"),
+    ("t_end", "end of the run, s (20)"),
+    ("dt", "communication step, s (0.05)"),
+    ("print", "interval of the printed lines, s (0.25)"),
+    ("winch", "winch cords on, 0/1 (1)"),
+    ("wt", "cord hold tension, N (winch.hold_tension)"),
+    ("wstart", "cord tension start, s (winch.t_start)"),
+    ("wramp", "cord tension ramp, s (winch.ramp)"),
+    ("tx", "target start x, m"),
+    ("ty", "target start y, m"),
+    ("tvx", "target start velocity x, m/s"),
+    ("tvy", "target start velocity y, m/s"),
+    ("twy", "target spin about y, rad/s"),
+    (
+        "member",
+        "the escape bench's roundoff ensemble member k: target speed x (1 + (k-1) 1e-9) (1)",
+    ),
+    ("rtip", "rod tip radius closed, m (rods.r_tip_closed)"),
+    ("e", "contact restitution (contact.restitution)"),
+    ("mu", "contact friction coefficient (contact.friction)"),
+    ("vs", "contact stick speed, m/s (contact.stick_speed)"),
+    ("kc", "contact stiffness (contact.stiffness)"),
+    ("exp", "contact exponent (contact.exponent)"),
+    (
+        "samples",
+        "contact samples per element edge (contact.samples_per_edge)",
+    ),
+    ("nb", "net buckling load, N/m (net.buckling_load)"),
+    ("shear", "net shear fraction (net.shear_fraction)"),
+    ("sb", "net slack band (net.slack_band)"),
+    ("cf", "net compression fraction (net.compression_fraction)"),
+    ("beta", "net Rayleigh beta, s (net.rayleigh_beta)"),
+    ("h", "internal step, s (solver.step)"),
+    ("ri", "rho_inf of the theta-method (solver.rho_inf)"),
+    ("nt", "Newton residual tolerance (solver.newton_tol)"),
+    (
+        "dxt",
+        "Newton increment tolerance, m (solver.newton_dx_tol)",
+    ),
+    (
+        "mi",
+        "Newton iterations per step attempt (solver.max_newton_iter)",
+    ),
+    ("anderson", "Anderson mixing depth (solver.anderson_depth)"),
+    ("th", "threads of the element loop (solver.threads)"),
+    ("vtk", "directory of ParaView frames every 0.5 s (none)"),
+    (
+        "nodes",
+        "1: with each line, the net node nearest to the target (0)",
+    ),
+    ("node", "K: with nodes=1, net node K instead of the nearest"),
+    (
+        "trace",
+        "1: the Newton solver's trace to stderr, one line per event (0)",
+    ),
+    (
+        "rows",
+        "R1,R2,..: the net node, coordinate and node sets of each Newton row, at the start",
+    ),
+    (
+        "fdcheck",
+        "1: the Newton matrix against central differences of the residual, at the end (0)",
+    ),
+];
+
+/// The arguments: numbers by key, and the text ones (`vtk`, `rows`).
+struct Args {
+    numbers: HashMap<String, f64>,
+    text: HashMap<String, String>,
+}
+
+impl Args {
+    /// Parses `key=value` arguments; Err names a malformed or unknown one.
+    fn parse(args: impl Iterator<Item = String>) -> Result<Self, String> {
+        let mut a = Args {
+            numbers: HashMap::new(),
+            text: HashMap::new(),
+        };
+        for arg in args {
+            let (k, v) = arg
+                .split_once('=')
+                .ok_or_else(|| format!("'{arg}' is not key=value"))?;
+            if !KEYS.iter().any(|(n, _)| *n == k) {
+                return Err(format!("unknown key '{k}'"));
+            }
+            if matches!(k, "vtk" | "rows") {
+                a.text.insert(k.into(), v.into());
+            } else {
+                let x = v
+                    .parse()
+                    .map_err(|_| format!("{k}={v}: the value is not a number"))?;
+                a.numbers.insert(k.into(), x);
+            }
+        }
+        Ok(a)
+    }
+
+    fn get(&self, k: &str, default: f64) -> f64 {
+        *self.numbers.get(k).unwrap_or(&default)
+    }
+
+    /// Sets `field` to the value of `k` if it was given.
+    fn set(&self, field: &mut f64, k: &str) {
+        *field = self.get(k, *field);
+    }
+
+    /// Sets the count `field` to the value of `k` if it was given.
+    fn set_count(&self, field: &mut usize, k: &str) {
+        *field = self.get(k, *field as f64) as usize;
+    }
+}
+
+fn usage() -> String {
+    let mut u = String::from(
+        "capture_trace [key=value ...]: the capture under the PD loop, a line every `print` s\n",
+    );
+    for (k, d) in KEYS {
+        u.push_str(&format!("  {k:<9}{d}\n"));
+    }
+    u
+}
+
+fn main() -> ExitCode {
+    let argv: Vec<String> = std::env::args().skip(1).collect();
+    if argv.iter().any(|a| a == "-h" || a == "--help") {
+        print!("{}", usage());
+        return ExitCode::SUCCESS;
+    }
+    match Args::parse(argv.into_iter()) {
+        Ok(args) => {
+            run(&args);
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprint!("capture_trace: {e}\n{}", usage());
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// The plant's parameters from the arguments.
+fn params(args: &Args) -> PlantParams {
     let mut p = PlantParams {
-        net,
+        net: NetParams::with_element_size(args.get("es", 1.0)),
         ..PlantParams::default()
     };
-    p.winch.enabled = get("winch", 1.0) > 0.5;
-    p.winch.hold_tension = get("wt", p.winch.hold_tension);
-    p.winch.t_start = get("wstart", p.winch.t_start);
-    p.winch.ramp = get("wramp", p.winch.ramp);
-    p.target.r0[0] = get("tx", p.target.r0[0]);
-    p.target.r0[1] = get("ty", p.target.r0[1]);
-    p.target.v0[0] = get("tvx", p.target.v0[0]);
-    p.target.v0[1] = get("tvy", p.target.v0[1]);
-    p.target.w0[1] = get("twy", p.target.w0[1]);
-    p.rods.r_tip_closed = get("rtip", p.rods.r_tip_closed);
-    p.contact.restitution = get("e", p.contact.restitution);
-    p.solver.step = get("h", p.solver.step);
-    p.contact.stick_speed = get("vs", p.contact.stick_speed);
-    p.contact.friction = get("mu", p.contact.friction);
-    p.solver.anderson_depth = get("anderson", p.solver.anderson_depth as f64) as usize;
-    p.contact.samples_per_edge = get("samples", p.contact.samples_per_edge as f64) as usize;
-    p.solver.trace = get("trace", 0.0) > 0.5;
-    if let Some(dir) = std::env::args().find_map(|a| a.strip_prefix("vtk=").map(String::from)) {
-        p.vtk.dir = dir;
+    p.winch.enabled = args.get("winch", 1.0) > 0.5;
+    args.set(&mut p.winch.hold_tension, "wt");
+    args.set(&mut p.winch.t_start, "wstart");
+    args.set(&mut p.winch.ramp, "wramp");
+    args.set(&mut p.target.r0[0], "tx");
+    args.set(&mut p.target.r0[1], "ty");
+    args.set(&mut p.target.v0[0], "tvx");
+    args.set(&mut p.target.v0[1], "tvy");
+    args.set(&mut p.target.w0[1], "twy");
+    if let Some(&member) = args.numbers.get("member") {
+        let shift = 1.0 + (member.max(1.0) - 1.0) * 1e-9;
+        p.target.v0 = p.target.v0.map(|v| v * shift);
+    }
+    args.set(&mut p.rods.r_tip_closed, "rtip");
+    args.set(&mut p.contact.restitution, "e");
+    args.set(&mut p.contact.friction, "mu");
+    args.set(&mut p.contact.stick_speed, "vs");
+    args.set(&mut p.contact.stiffness, "kc");
+    args.set(&mut p.contact.exponent, "exp");
+    args.set_count(&mut p.contact.samples_per_edge, "samples");
+    args.set(&mut p.net.buckling_load, "nb");
+    args.set(&mut p.net.shear_fraction, "shear");
+    args.set(&mut p.net.slack_band, "sb");
+    args.set(&mut p.net.compression_fraction, "cf");
+    args.set(&mut p.net.rayleigh_beta, "beta");
+    args.set(&mut p.solver.step, "h");
+    args.set(&mut p.solver.rho_inf, "ri");
+    args.set(&mut p.solver.newton_tol, "nt");
+    args.set(&mut p.solver.newton_dx_tol, "dxt");
+    args.set_count(&mut p.solver.max_newton_iter, "mi");
+    args.set_count(&mut p.solver.anderson_depth, "anderson");
+    args.set_count(&mut p.solver.threads, "th");
+    if let Some(dir) = args.text.get("vtk") {
+        p.vtk.dir = dir.clone();
         p.vtk.interval = 0.5;
     }
-    let mut plant = Plant::new(p).unwrap();
-    if let Some(rows) = std::env::args().find_map(|a| a.strip_prefix("rows=").map(String::from)) {
-        describe_rows(&plant, &rows);
+    p
+}
+
+fn run(args: &Args) {
+    let get = |k: &str, d: f64| args.get(k, d);
+    let mut plant = Plant::new(params(args)).unwrap();
+    if let Some(rows) = args.text.get("rows") {
+        describe_rows(&plant, rows);
     }
     let t_end = get("t_end", 20.0);
     let dt = get("dt", 0.05);
     let every = get("print", 0.25);
+    let trace = get("trace", 0.0) > 0.5;
     let n = (t_end / dt).round() as usize;
     let clock = std::time::Instant::now();
     let mut max_f: f64 = 0.0;
@@ -73,7 +228,13 @@ fn main() {
     for k in 1..=n {
         let (f, tq) = pd_loop::pd(&plant);
         plant.set_inputs(f, tq).unwrap();
-        if let Err(e) = plant.step_to(k as f64 * dt) {
+        let t = k as f64 * dt;
+        let stepped = if trace {
+            plant.step_to_traced(t, &mut |line| eprintln!("{line}"))
+        } else {
+            plant.step_to(t)
+        };
+        if let Err(e) = stepped {
             println!("{e}");
             break;
         }
@@ -82,7 +243,6 @@ fn main() {
             .max(o.contact.force.norm())
             .max(plant.interval_peaks().contact_force);
         max_face = max_face.max(o.face_force);
-        let t = k as f64 * dt;
         if ((t / every).round() * every - t).abs() < 1e-9 {
             let s = plant.state();
             let pocket = plant.pocket_position();

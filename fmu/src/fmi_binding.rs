@@ -23,13 +23,15 @@
 //!   and the same in its description); the layer refuses a value outside at `fmi2SetReal`
 //!   naming the variable; joint constraints are checked at `fmi2ExitInitializationMode`. FMU state: `Clone`, and for serialisation
 //!   the parameters followed by the plant's own bytes ([`Plant::write_state`]).
+//! - Logging: the Newton solver's trace ([`Plant::step_to_traced`]) goes to the importer's
+//!   logger under [`LOG_NEWTON`] while `fmi2SetDebugLogging` has it on; nothing is printed.
 
 use std::cell::{Cell, OnceCell};
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use netpocket_fmi::{
-    InstantiateContext, LibraryStatic, Model, ModelDescription, ScalarVariable, StateError,
-    StateReader, StateWriter, StepOutcome, Unit,
+    InstantiateContext, LibraryStatic, Model, ModelDescription, ModelLog, ScalarVariable,
+    StateError, StateReader, StateWriter, StepOutcome, Unit,
 };
 
 use crate::capture::params::{
@@ -59,6 +61,10 @@ pub mod vr {
     /// String `vtk_dir`.
     pub const VTK_DIR: u32 = 0;
 }
+
+/// The log category of the Newton solver's trace: one message per iteration, refactorisation,
+/// factorisation and increment, tens to hundreds per communication step.
+pub const LOG_NEWTON: &str = "logNewton";
 
 /// Bound of the inputs `torque[1..3]` (N m) and `force[1..3]` (N): 1e6, three orders of
 /// magnitude beyond the commands of the scenarios on a 1210 kg spacecraft (an input beyond
@@ -626,6 +632,7 @@ fn build_description() -> ModelDescription {
     let mut b = ModelDescription::builder("NetPocket", "NetPocket")
         .description("NetPocket plant: the spacecraft with eight closing rods, the ANCF net pocket hung from its root ring and rods, the optional winch line, the target rigid body and Hertz-type net-target contact with friction, advanced by one coupled implicit step; capture from the start time of the experiment over rod.t_close, then tow; every schedule time counts from the start time")
         .default_experiment(0.0, 20.0, 0.01)
+        .log_category(LOG_NEWTON, "Newton solver trace of the plant's internal steps: every iteration's residual, each refactorisation and why, factorisation cost, increments and failed attempts (verbose: tens to hundreds of messages per communication step)")
         .unit(Unit::si("N.s", [1, 1, -1, 0, 0, 0, 0, 0]))
         .unit(Unit::si("N.m.s", [1, 2, -1, 0, 0, 0, 0, 0]));
     for (base, name, unit, desc) in [
@@ -978,6 +985,10 @@ impl Model for NetPocket {
     }
 
     fn do_step(&mut self, t: f64, h: f64) -> StepOutcome {
+        self.do_step_with_log(t, h, ModelLog::NONE)
+    }
+
+    fn do_step_with_log(&mut self, t: f64, h: f64, log: ModelLog<'_>) -> StepOutcome {
         let Some(plant) = self.plant.as_mut() else {
             return StepOutcome::Error(
                 "the plant is not initialised (call fmi2ExitInitializationMode first)".into(),
@@ -1001,7 +1012,12 @@ impl Model for NetPocket {
                 last_successful_time: t,
             };
         }
-        match plant.step_to(end) {
+        let stepped = if log.enabled(LOG_NEWTON) {
+            plant.step_to_traced(end, &mut |line| log.log(LOG_NEWTON, line))
+        } else {
+            plant.step_to(end)
+        };
+        match stepped {
             Ok(()) => StepOutcome::Completed,
             Err(PlantError::Discard(reason)) => StepOutcome::Discard {
                 reason,

@@ -9,6 +9,18 @@
 //!   parameters and their validation, ParaView output;
 //! - [`plant`]: the whole system advanced by one coupled implicit step;
 //! - [`fmi_binding`]: the FMI variables mapped onto the plant.
+// The shipped library prints nothing and reads no environment variable (docs/design/fmi.md
+// §5): its messages go to the importer's logger. Test modules may print.
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::print_stdout,
+        clippy::print_stderr,
+        clippy::dbg_macro,
+        clippy::disallowed_methods
+    )
+)]
+
 pub mod ancf;
 pub mod capture;
 pub mod contact;

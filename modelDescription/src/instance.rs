@@ -10,7 +10,7 @@ use crate::description::ModelDescription;
 use crate::ffi::{CallbackFunctions, EventInfo, Status};
 use crate::fmu_state::{self, guid_tag, LayerState, Snapshot, SNAPSHOT_MAGIC};
 use crate::library_static;
-use crate::logger::Logger;
+use crate::logger::{Logger, ModelLog};
 use crate::machine::{Fmi2Function as F, MachineState as S};
 use crate::model::{FmuKind, InstantiateContext, Model, StepOutcome};
 use crate::own_thread::OwnedThread;
@@ -791,7 +791,7 @@ impl<M: Model> Instance<M> {
                 );
                 return Ok(Status::Discard);
             }
-            match s.model.do_step(t, h) {
+            match s.model.do_step_with_log(t, h, ModelLog::new(&s.logger)) {
                 StepOutcome::Completed => {
                     s.layer.time = end;
                     s.layer.last_successful_time = end;

@@ -8,13 +8,26 @@
 //! - [`model`]: the [`Model`] trait a model author implements; [`export_fmi2!`] exports every
 //!   FMI 2.0 function (common, co-simulation, model exchange) over it as C symbols.
 //! - [`instance`] (state machine, checks, FMU state), [`machine`] (call-sequence states),
-//!   [`logger`], [`resource`], [`fmu_state`], [`state_io`], [`ffi`] (the generic C ABI).
+//!   [`logger`] (with [`ModelLog`], a model's own categories), [`resource`], [`fmu_state`],
+//!   [`state_io`], [`ffi`] (the generic C ABI).
 //! - [`conformance`]: checks of an FMU against its description through the C ABI (a recording
 //!   logger, a harness, the declared-bounds check) for the FMU crates' tests.
 //! - [`library_static`] (statics freed at unload) and [`own_thread`] (the thread an instance
 //!   may run on): what keeps a load/unload cycle from leaving anything in the importer.
 //!
 //! See `modelDescription/README.md` for how to write a model.
+
+// The shipped library prints nothing and reads no environment variable (docs/design/fmi.md
+// §5): its messages go to the importer's logger. Test modules may print.
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::print_stdout,
+        clippy::print_stderr,
+        clippy::dbg_macro,
+        clippy::disallowed_methods
+    )
+)]
 
 pub mod conformance;
 pub mod description;
@@ -40,6 +53,7 @@ pub use description::{
 };
 pub use ffi::Status;
 pub use library_static::LibraryStatic;
+pub use logger::ModelLog;
 pub use model::{
     EventUpdate, FmuKind, InstantiateContext, IntegratorStepAction, Model, StepOutcome,
 };

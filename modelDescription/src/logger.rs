@@ -1,7 +1,8 @@
 //! The importer's logger (FMI 2.0 section 2.1.5, `fmi2CallbackLogger`) used right: a
 //! pre-formatted message with `%` escaped as `%%` (the callback is printf-like), the
 //! `componentEnvironment` the importer gave, a category that is never NULL, and
-//! `fmi2SetDebugLogging` honoured per category.
+//! `fmi2SetDebugLogging` honoured per category. A model logs under its own declared categories
+//! through a [`ModelLog`], which [`crate::Model::do_step_with_log`] receives.
 
 use std::cell::RefCell;
 use std::ffi::{c_char, c_int, c_void, CString};
@@ -99,14 +100,20 @@ impl Logger {
     }
 
     /// Whether a message in `category` would be passed on: errors and fatal always are, the
-    /// rest when its category (or `logAll`) is switched on.
+    /// rest when its category is switched on (switching `logAll` switches every category, so
+    /// one switched off afterwards stays off).
     pub fn enabled(&self, status: Status, category: &str) -> bool {
         if matches!(status, Status::Error | Status::Fatal) {
             return true;
         }
         self.categories
             .iter()
-            .any(|(c, _, on)| *on && (c == category || c == "logAll"))
+            .any(|(c, _, on)| *on && c == category)
+    }
+
+    /// Whether the importer gave a logger callback.
+    pub fn has_callback(&self) -> bool {
+        self.callback.is_some()
     }
 
     /// Logs `message` with the category of `status`.
@@ -146,5 +153,40 @@ impl Logger {
                 msg.as_ptr() as *const c_char,
             )
         };
+    }
+}
+
+/// What a model sees of the importer's logger during a call: messages under the model's own
+/// log categories (those it declares with [`crate::DescriptionBuilder::log_category`]), passed
+/// on with status fmi2OK when `fmi2SetDebugLogging` (or `loggingOn` at instantiation) has the
+/// category on. Ask [`ModelLog::enabled`] before formatting an expensive message.
+#[derive(Clone, Copy)]
+pub struct ModelLog<'a> {
+    logger: Option<&'a Logger>,
+}
+
+impl<'a> ModelLog<'a> {
+    /// A log that drops everything (a call made outside the FMI layer, such as a unit test's).
+    pub const NONE: ModelLog<'static> = ModelLog { logger: None };
+
+    /// The log of an instance's logger.
+    pub fn new(logger: &'a Logger) -> Self {
+        ModelLog {
+            logger: Some(logger),
+        }
+    }
+
+    /// Whether a message under `category` would reach the importer: there is a logger callback
+    /// and the category (or `logAll`) is on.
+    pub fn enabled(&self, category: &str) -> bool {
+        self.logger
+            .is_some_and(|l| l.has_callback() && l.enabled(Status::Ok, category))
+    }
+
+    /// Logs `message` under `category` (dropped unless [`ModelLog::enabled`]).
+    pub fn log(&self, category: &str, message: &str) {
+        if let Some(l) = self.logger {
+            l.log_in(Status::Ok, category, message);
+        }
     }
 }

@@ -10,8 +10,9 @@
 //! 3. `fmi2EnterInitializationMode` / `fmi2ExitInitializationMode`:
 //!    [`Model::enter_initialization`] / [`Model::exit_initialization`] (validate parameters
 //!    here and refuse with a reason naming the parameter).
-//! 4. Co-simulation: [`Model::do_step`] per communication step. Model exchange:
-//!    the continuous-state, derivative, event-indicator and event-update methods.
+//! 4. Co-simulation: [`Model::do_step_with_log`] (by default [`Model::do_step`]) per
+//!    communication step. Model exchange: the continuous-state, derivative, event-indicator
+//!    and event-update methods.
 //! 5. `fmi2Reset` builds a fresh model (instantiate + start values, time 0): nothing can be
 //!    forgotten. `fmi2GetFMUstate` clones the model; serialisation uses
 //!    [`Model::write_state`] / [`Model::read_state`].
@@ -23,6 +24,7 @@
 use std::path::PathBuf;
 
 use crate::description::ModelDescription;
+use crate::logger::ModelLog;
 use crate::state_io::{StateError, StateReader, StateWriter};
 use crate::variable::ValueReference;
 
@@ -227,6 +229,15 @@ pub trait Model: Clone + Send + Sized + 'static {
 
     /// Co-simulation step from `t` to `t + h` (s); inputs were set before the call.
     fn do_step(&mut self, t: f64, h: f64) -> StepOutcome;
+
+    /// `fmi2DoStep` as the layer calls it: [`Model::do_step`] with the importer's logger at
+    /// hand, for a model that logs under its own categories while it steps (a model never
+    /// writes to stdout or stderr). Override it to log, and let `do_step` call it with
+    /// [`ModelLog::NONE`]; the default ignores `log`.
+    fn do_step_with_log(&mut self, t: f64, h: f64, log: ModelLog<'_>) -> StepOutcome {
+        let _ = log;
+        self.do_step(t, h)
+    }
 
     /// `fmi2Terminate`.
     fn terminate(&mut self) -> Result<(), String> {

@@ -138,7 +138,7 @@ pub const LAYER_LOG_CATEGORIES: [(&str, &str); 6] = [
         "logStatusFatal",
         "Messages returned with fmi2Fatal (always logged)",
     ),
-    ("logAll", "All of the above"),
+    ("logAll", "Every category, the model's own included"),
 ];
 
 /// `DefaultExperiment` (s).

@@ -474,6 +474,49 @@ fn logger_escapes_percent_and_honours_debug_logging() {
     }
 }
 
+/// A model's own category: declared in the description, on with `loggingOn`, switched by
+/// `fmi2SetDebugLogging` like the layer's, its messages passed on with fmi2OK under it.
+#[test]
+fn a_model_logs_under_its_own_category_only_while_it_is_on() {
+    let declared = &L::description().log_categories;
+    assert!(declared.iter().any(|c| c.name == LOG_STEP), "{declared:?}");
+    let rec = Recorder::default();
+    let c = initialised(&rec, 1);
+    let steps = |rec: &Recorder| -> Vec<String> {
+        rec.take()
+            .into_iter()
+            .filter(|l| l.category == LOG_STEP)
+            .inspect(|l| assert_eq!(l.status, Status::Ok as i32))
+            .map(|l| l.message)
+            .collect()
+    };
+    unsafe {
+        rec.take();
+        assert_eq!(f::fmi2DoStep::<L>(c, 0.0, 0.1, 1), Status::Ok);
+        let on = steps(&rec);
+        assert_eq!(on.len(), 1, "loggingOn switches it on: {on:?}");
+        assert!(on[0].starts_with("step 0 s + 0.1 s: x = "), "{on:?}");
+        let cat = [cstr(LOG_STEP)];
+        let ptrs: Vec<*const c_char> = cat.iter().map(|c| c.as_ptr()).collect();
+        assert_eq!(
+            f::fmi2SetDebugLogging::<L>(c, 0, 1, ptrs.as_ptr()),
+            Status::Ok
+        );
+        assert_eq!(f::fmi2DoStep::<L>(c, 0.1, 0.1, 1), Status::Ok);
+        assert!(steps(&rec).is_empty(), "switched off by name");
+        assert_eq!(
+            f::fmi2SetDebugLogging::<L>(c, 1, 1, ptrs.as_ptr()),
+            Status::Ok
+        );
+        assert_eq!(f::fmi2DoStep::<L>(c, 0.2, 0.1, 1), Status::Ok);
+        assert_eq!(steps(&rec).len(), 1, "on again by name");
+        assert_eq!(f::fmi2SetDebugLogging::<L>(c, 0, 0, null()), Status::Ok);
+        assert_eq!(f::fmi2DoStep::<L>(c, 0.3, 0.1, 1), Status::Ok);
+        assert!(steps(&rec).is_empty(), "all categories off");
+        f::fmi2FreeInstance::<L>(c);
+    }
+}
+
 #[test]
 fn resource_locations_of_all_forms() {
     let p = |s: &str| parse_resource_location(Some(s));

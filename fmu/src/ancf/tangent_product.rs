@@ -10,7 +10,7 @@
 //! `A ⊗ skew(v)` stay on the 12 x 12 slot pairs ([`super::element`]). This replaces a loop of
 //! 3 x 3 blocks over the 78 slot pairs per Gauss point: `cargo bench -p netpocket --bench net`
 //! measured the force and exact tangent of one element at 46.9 us with that loop and 39.7 us
-//! this way; the 2 m escape scenario's 8.0-8.5 s window (`examples/escape_probe.rs`, one
+//! this way; the 2 m escape scenario's 8.0-8.5 s window (one
 //! thread, CPU time, mean of 3 alternating runs on a 2-core machine) 10.04 s and 9.63 s with the
 //! exact tangent, 8.95 s and 8.56 s with the Gauss-Newton bending tangent the plant uses.
 //!

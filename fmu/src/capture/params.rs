@@ -355,9 +355,6 @@ pub struct SolverParams {
     /// Threads for the net's element loop, 2 (at most [`crate::plant::ELEMENT_RUNS`] are
     /// used; results do not depend on it). 1 for sweeps that already run one FMU per core.
     pub threads: usize,
-    /// Print every Newton iteration to stderr, false. For the Rust examples and benches only:
-    /// the FMU never sets it (an FMU writes nothing to stdout or stderr).
-    pub trace: bool,
 }
 
 impl Default for SolverParams {
@@ -371,7 +368,6 @@ impl Default for SolverParams {
             max_step_halvings: 6,
             anderson_depth: 6,
             threads: 2,
-            trace: false,
         }
     }
 }

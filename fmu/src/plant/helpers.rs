@@ -8,8 +8,8 @@
 //! element tangent's pairs, the matrix kernels' packing space) are set up once.
 //!
 //! It replaces a `std::thread::scope` spawn per evaluation, which cost more than the shared
-//! work saved. On the 2 m escape scenario's 7.5-7.6 s window (`examples/escape_probe.rs`,
-//! `NETPOCKET_TRACE` timers, medians), a residual evaluation took on two threads 669 us with a
+//! work saved. On the 2 m escape scenario's 7.5-7.6 s window (the Newton trace's timers,
+//! medians), a residual evaluation took on two threads 669 us with a
 //! spawn per call, 449-469 us with the helper, and 509-544 us on one thread; the element
 //! tangents of a factorisation took 2.53 ms, 1.97-1.99 ms and 2.28-2.42 ms. The 7.5-7.75 s
 //! window ran in 6.75-6.83 s of wall time with the helper against 7.35-7.36 s with the spawns

@@ -37,6 +37,7 @@ pub mod linear_solver;
 pub mod net_contact;
 pub mod root_face;
 pub mod symmetric_lu;
+mod trace;
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
@@ -64,6 +65,7 @@ use helpers::Helpers;
 use linear_solver::{pattern_key, unkey, Assembly, Factorised, SymbolicCache};
 use net_contact::{apply_contact, ContactModel, ContactSummary};
 use root_face::RootFace;
+use trace::Trace;
 
 /// Why the plant refused or stopped.
 #[derive(Debug, Clone, PartialEq)]
@@ -667,6 +669,22 @@ impl Plant {
     /// fails the plant keeps the state of the last completed internal step and returns
     /// [`PlantError::Discard`] with the reason.
     pub fn step_to(&mut self, t_end: f64) -> Result<(), PlantError> {
+        self.advance(t_end, Trace::off())
+    }
+
+    /// [`Plant::step_to`] with the Newton solver's trace passed to `sink`, one line per event
+    /// (each iteration's residual and where it is largest, refactorisations and why, the
+    /// factorisations' cost, the increments, failed attempts). The trace changes nothing the
+    /// plant computes.
+    pub fn step_to_traced(
+        &mut self,
+        t_end: f64,
+        sink: &mut dyn FnMut(&str),
+    ) -> Result<(), PlantError> {
+        self.advance(t_end, Trace::to(sink))
+    }
+
+    fn advance(&mut self, t_end: f64, mut trace: Trace<'_>) -> Result<(), PlantError> {
         if !t_end.is_finite() || t_end < self.state.t - 1e-12 {
             return Err(PlantError::Discard(format!(
                 "communication point {t_end} s is before the plant time {} s",
@@ -693,7 +711,7 @@ impl Plant {
                     )));
                 }
                 let mut work = AttemptWork::default();
-                match self.try_step(h, &mut work) {
+                match self.try_step(h, &mut work, &mut trace) {
                     Ok((end, outputs, iterations, factorisations, residual, jacobian)) => {
                         let exact_end = h == remaining;
                         self.jacobian = jacobian;
@@ -709,6 +727,12 @@ impl Plant {
                         break;
                     }
                     Err(e) => {
+                        trace.line(|| {
+                            format!(
+                                "t {:.4} h {h:.2e} attempt {attempt} failed: {e}",
+                                self.state.t
+                            )
+                        });
                         last_err = e;
                         self.stats.rejected_iterations += work.iterations;
                         self.stats.rejected_factorisations += work.factorisations;
@@ -980,9 +1004,10 @@ impl Plant {
         &self,
         h: f64,
         work: &mut AttemptWork,
+        trace: &mut Trace<'_>,
     ) -> Result<(PlantState, StepOutputs, u64, u64, f64, Option<Jacobian>), String> {
         let mut parts = self.matrix.take();
-        let result = self.newton_step(h, &mut parts, work);
+        let result = self.newton_step(h, &mut parts, work, trace);
         self.matrix.keep(parts);
         result
     }
@@ -994,6 +1019,7 @@ impl Plant {
         h: f64,
         parts: &mut MatrixParts,
         work: &mut AttemptWork,
+        trace: &mut Trace<'_>,
     ) -> Result<(PlantState, StepOutputs, u64, u64, f64, Option<Jacobian>), String> {
         let s0 = &self.state;
         let n = self.unknowns();
@@ -1027,7 +1053,6 @@ impl Plant {
         let mut last = (f64::INFINITY, f64::INFINITY);
         // Iterates of the current matrix, for Anderson's mixing (cleared at each new matrix).
         let mut mixing = Anderson::new(self.params.solver.anderson_depth);
-        let trace = self.params.solver.trace;
         for iter in 0..self.params.solver.max_newton_iter {
             work.iterations = iter as u64 + 1;
             let clock = std::time::Instant::now();
@@ -1046,17 +1071,16 @@ impl Plant {
             };
             let tol = (rtol * ev.scale).max(floor);
             last = (inf, tol);
-            if trace {
-                let arg = largest_entry(&ev.residual);
-                eprintln!(
+            trace.line(|| {
+                format!(
                     "t {:.4} h {h:.2e} it {iter} |r| {inf:.3e} at {} of {n} tol {tol:.2e} dp {defect:.2e} dx {last_dx:.2e} eval {:?} pts {} pen {:.2e}",
                     s0.t,
-                    arg.0,
+                    largest_entry(&ev.residual).0,
                     clock.elapsed(),
                     ev.outputs.contact.points,
                     ev.outputs.contact.max_penetration,
-                );
-            }
+                )
+            });
             let residual_met = inf <= tol && defect <= tol;
             if residual_met && (last_dx <= dx_tol || inf == 0.0) {
                 self.contact.check_penetration(&ev.outputs.contact)?;
@@ -1090,9 +1114,7 @@ impl Plant {
                     // The reused matrix made it worse: back to the previous iterate, fresh matrix.
                     b.retreat(0.0, &mut u, &mut memory);
                     refactor = true;
-                    if trace {
-                        eprintln!("  refactor (worse): {} iterates mixed", mixing.len());
-                    }
+                    trace.line(|| format!("  refactor (worse): {} iterates mixed", mixing.len()));
                 } else {
                     let rho = inf / b.inf;
                     let needed = if rho < 1.0 {
@@ -1100,11 +1122,13 @@ impl Plant {
                     } else {
                         f64::INFINITY
                     };
-                    if trace && needed > FACTOR_COST_EVALS && !refactor {
-                        eprintln!(
-                            "  refactor (slow): rho {rho:.3} after a fresh matrix {}",
-                            b.fresh
-                        );
+                    if needed > FACTOR_COST_EVALS && !refactor {
+                        trace.line(|| {
+                            format!(
+                                "  refactor (slow): rho {rho:.3} after a fresh matrix {}",
+                                b.fresh
+                            )
+                        });
                     }
                     refactor |= needed > FACTOR_COST_EVALS;
                 }
@@ -1139,14 +1163,14 @@ impl Plant {
                     },
                 });
                 work.factorisations += 1;
-                if trace {
-                    eprintln!(
+                trace.line(|| {
+                    format!(
                         "  factor {:?} (assembly {assembled:?}) values {} triplets {}",
                         clock.elapsed(),
                         parts.values.len(),
                         parts.triplets.len()
-                    );
-                }
+                    )
+                });
             }
             let (inf_b, l2_b) = if refactor {
                 let i = inf_norm(&residual);
@@ -1175,10 +1199,10 @@ impl Plant {
                 }
             }
             last_dx = h * weighted_inf_norm(&delta, &self.increment_reach);
-            if trace {
+            trace.line(|| {
                 let (j, d) = largest_entry(&delta);
-                eprintln!("  increment max {d:.3e} at {j} (fresh {refactor})");
-            }
+                format!("  increment max {d:.3e} at {j} (fresh {refactor})")
+            });
             base = Some(NewtonBase {
                 u: base_u,
                 delta,
@@ -1290,33 +1314,6 @@ impl Plant {
             .iter()
             .position(|r| matches!(r, SlotRole::Free(j) if *j == k))
             .unwrap_or(usize::MAX)
-    }
-
-    /// Membrane strains `[eps_x, eps_y, gamma]` (-) at every Gauss point of every element at
-    /// the θ-point of the next step's unknowns `u` (element-major). For solver diagnostics.
-    #[doc(hidden)]
-    pub fn theta_strains(&self, u: &[f64]) -> Vec<[f64; 3]> {
-        let (s0, h, th) = (&self.state, self.params.solver.step, self.theta);
-        let isc = 3 * self.attach.n_free;
-        let v3 = |i: usize| Vector3::new(u[i], u[i + 1], u[i + 2]);
-        let sc1 = s0.sc.advanced(h, th, &v3(isc), &v3(isc + 3));
-        let (x1, _) = self.net_end(s0, h, u, &sc1);
-        let xt = theta_point(th, &s0.x, &x1);
-        let mut out = Vec::new();
-        for el in 0..self.mesh.elements.len() {
-            let table = &self.mesh.tables[self.mesh.elements[el].table];
-            let e = self.mesh.element_coords(&xt, el);
-            for g in 0..table.gauss.len() {
-                let (eps, _) = crate::ancf::element::gauss_point_strains(
-                    table,
-                    &self.mesh.element_references[el],
-                    &e,
-                    g,
-                );
-                out.push(eps);
-            }
-        }
-        out
     }
 
     /// Residual of the coupled step at unknowns `u` and, if asked, the matrix triplets.

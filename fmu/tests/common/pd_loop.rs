@@ -1,4 +1,4 @@
-//! The PD loop the escape test, the escape bench and the `escape_probe` example drive the plant
+//! The PD loop the escape test, the escape bench and the `capture_trace` example drive the plant
 //! with (included by `#[path]` from each): position towards the AttitudeController's default
 //! tow reference (its guidance module's source, included so that both follow one profile; the
 //! two FMU crates cannot be linked together, both export the FMI functions), attitude towards

@@ -5,7 +5,7 @@ use std::ffi::CString;
 use std::sync::{Mutex, OnceLock};
 
 use netpocket_fmi::{
-    EventUpdate, InstantiateContext, Model, ModelDescription, ScalarVariable, StateError,
+    EventUpdate, InstantiateContext, Model, ModelDescription, ModelLog, ScalarVariable, StateError,
     StateReader, StateWriter, StepOutcome, Variability,
 };
 
@@ -93,7 +93,14 @@ pub fn lag_description() -> netpocket_fmi::DescriptionBuilder {
         )
         .continuous_state("x", "der(x)")
         .output_dependencies("y", &["x"])
+        .log_category(
+            LOG_STEP,
+            "every co-simulation step: its start, length and state",
+        )
 }
+
+/// The Lag's own log category.
+pub const LOG_STEP: &str = "logLagStep";
 
 impl Model for Lag {
     fn description() -> &'static ModelDescription {
@@ -182,8 +189,14 @@ impl Model for Lag {
         Ok(())
     }
     fn do_step(&mut self, t: f64, h: f64) -> StepOutcome {
+        self.do_step_with_log(t, h, ModelLog::NONE)
+    }
+    fn do_step_with_log(&mut self, t: f64, h: f64, log: ModelLog<'_>) -> StepOutcome {
         // Exact solution of tau x' = u - x for constant u; count the time events passed.
         self.x = self.u + (self.x - self.u) * (-h / self.tau).exp();
+        if log.enabled(LOG_STEP) {
+            log.log(LOG_STEP, &format!("step {t} s + {h} s: x = {}", self.x));
+        }
         while self.next_event <= t + h + 1e-12 {
             self.events += 1;
             self.next_event += self.period;
