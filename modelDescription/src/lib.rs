@@ -4,7 +4,8 @@
 //!   and type definitions, log categories, default experiment, capability flags, validated by
 //!   [`DescriptionBuilder::build`] against the FMI 2.0 rules.
 //! - [`xml`]: `modelDescription.xml` written and read back with quick-xml; [`guid`]: the guid
-//!   derived from the description's content.
+//!   derived from the description's content; [`markdown`]: the description as a Markdown page
+//!   of its variables (the packer's `docs/variables/`).
 //! - [`model`]: the [`Model`] trait a model author implements; [`export_fmi2!`] exports every
 //!   FMI 2.0 function (common, co-simulation, model exchange) over it as C symbols.
 //! - [`instance`] (state machine, checks, FMU state), [`machine`] (call-sequence states),
@@ -39,6 +40,7 @@ pub mod instance;
 pub mod library_static;
 pub mod logger;
 pub mod machine;
+pub mod markdown;
 pub mod model;
 pub mod own_thread;
 pub mod resource;
