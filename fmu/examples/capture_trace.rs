@@ -8,13 +8,16 @@
 //! `cargo run --release -p netpocket --example capture_trace -- key=value ...`; `--help` lists
 //! the keys ([`KEYS`]): the mesh, the run's length and steps, the winch, the target's start,
 //! contact, net and solver parameters, the roundoff ensemble member of the escape bench,
-//! ParaView frames, the nearest net node, the Newton trace (to stderr), the Newton rows and a
-//! finite-difference check of the Newton matrix at the end. The defaults are the escape
-//! scenario on the 1 m mesh; `es=2` is the 2 m mesh of the escape bench.
+//! ParaView frames, the nearest net node, the Newton trace (to stderr), the Newton rows, a
+//! finite-difference check of the Newton matrix at the end, and the plant's state saved at a
+//! time (`save`, `t_save`) and resumed from (`load`, with the same mesh and parameters). The
+//! defaults are the escape scenario on the 1 m mesh; `es=2` is the 2 m mesh of the escape
+//! bench.
 use std::collections::HashMap;
 use std::process::ExitCode;
 
 use netpocket::capture::params::{NetParams, PlantParams};
+use netpocket::capture::state_bytes::StateWriter;
 use netpocket::plant::Plant;
 
 use nalgebra::Vector3;
@@ -24,7 +27,7 @@ use nalgebra::Vector3;
 mod pd_loop;
 
 /// Every key, with its meaning and default (`--help`); a key not listed is refused.
-const KEYS: [(&str, &str); 39] = [
+const KEYS: [(&str, &str); 42] = [
     ("es", "element size of the net, m (1)"),
     ("t_end", "end of the run, s (20)"),
     ("dt", "communication step, s (0.05)"),
@@ -88,9 +91,18 @@ const KEYS: [(&str, &str); 39] = [
         "fdcheck",
         "1: the Newton matrix against central differences of the residual, at the end (0)",
     ),
+    ("save", "FILE: the plant's state at t_save written to FILE"),
+    ("t_save", "the communication point of save, s"),
+    (
+        "load",
+        "FILE: start from a state save wrote (same es and parameters); the run ends at t_end",
+    ),
 ];
 
-/// The arguments: numbers by key, and the text ones (`vtk`, `rows`).
+/// The keys whose value is text, not a number.
+const TEXT_KEYS: [&str; 4] = ["vtk", "rows", "save", "load"];
+
+/// The arguments: numbers by key, and the text ones ([`TEXT_KEYS`]).
 struct Args {
     numbers: HashMap<String, f64>,
     text: HashMap<String, String>,
@@ -110,7 +122,7 @@ impl Args {
             if !KEYS.iter().any(|(n, _)| *n == k) {
                 return Err(format!("unknown key '{k}'"));
             }
-            if matches!(k, "vtk" | "rows") {
+            if TEXT_KEYS.contains(&k) {
                 a.text.insert(k.into(), v.into());
             } else {
                 let x = v
@@ -213,6 +225,11 @@ fn params(args: &Args) -> PlantParams {
 fn run(args: &Args) {
     let get = |k: &str, d: f64| args.get(k, d);
     let mut plant = Plant::new(params(args)).unwrap();
+    if let Some(file) = args.text.get("load") {
+        let bytes = std::fs::read(file).unwrap_or_else(|e| panic!("cannot read {file}: {e}"));
+        plant.read_state(&bytes).unwrap();
+        println!("loaded {file} at t {} s", plant.time());
+    }
     if let Some(rows) = args.text.get("rows") {
         describe_rows(&plant, rows);
     }
@@ -220,7 +237,8 @@ fn run(args: &Args) {
     let dt = get("dt", 0.05);
     let every = get("print", 0.25);
     let trace = get("trace", 0.0) > 0.5;
-    let n = (t_end / dt).round() as usize;
+    let t0 = plant.time();
+    let n = ((t_end - t0) / dt).round() as usize;
     let clock = std::time::Instant::now();
     let mut max_f: f64 = 0.0;
     let mut max_face: f64 = 0.0;
@@ -228,7 +246,7 @@ fn run(args: &Args) {
     for k in 1..=n {
         let (f, tq) = pd_loop::pd(&plant);
         plant.set_inputs(f, tq).unwrap();
-        let t = k as f64 * dt;
+        let t = t0 + k as f64 * dt;
         let stepped = if trace {
             plant.step_to_traced(t, &mut |line| eprintln!("{line}"))
         } else {
@@ -280,6 +298,15 @@ fn run(args: &Args) {
             );
             max_f = 0.0;
             max_face = 0.0;
+        }
+        if let (Some(file), Some(&ts)) = (args.text.get("save"), args.numbers.get("t_save")) {
+            if (t - ts).abs() < 1e-9 {
+                let mut w = StateWriter::default();
+                plant.write_state(&mut w);
+                std::fs::write(file, &w.bytes)
+                    .unwrap_or_else(|e| panic!("cannot write {file}: {e}"));
+                println!("saved {file} at t {t} s");
+            }
         }
     }
     if get("fdcheck", 0.0) > 0.5 {
