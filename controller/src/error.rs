@@ -7,7 +7,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::quaternion::{skew, Quaternion};
+use crate::quaternion::Quaternion;
 
 /// The desired attitude motion, expressed in the desired frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -112,10 +112,10 @@ impl AttitudeError {
         let (q_e0, q_v) = (qe.w, qe.v);
         let c = Matrix3::identity() * (q_e0 * q_e0 - q_v.norm_squared())
             + q_v * q_v.transpose() * 2.0
-            - skew(&q_v) * (2.0 * q_e0);
+            - q_v.cross_matrix() * (2.0 * q_e0);
         let c_omega_d = c * reference.omega_d;
         let omega_e = omega - c_omega_d;
-        let phi = Matrix3::identity() * q_e0 + skew(&q_v);
+        let phi = Matrix3::identity() * q_e0 + q_v.cross_matrix();
         AttitudeError {
             q_e0,
             q_v,

@@ -5,12 +5,6 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::control_error::ControlError;
 
-/// The cross-product matrix [v×], so that [v×] w = v × w.
-#[inline]
-pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
-}
-
 /// A quaternion q = q0 + q_v (Hamilton convention, scalar part first).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Quaternion {
@@ -109,7 +103,7 @@ impl Quaternion {
         let qv = self.v;
         Matrix3::identity() * (q0 * q0 - qv.norm_squared())
             + qv * qv.transpose() * 2.0
-            + skew(&qv) * (2.0 * q0)
+            + qv.cross_matrix() * (2.0 * q0)
     }
 
     /// Kinematics q̇ = ½ q ⊗ [0, omega] with omega the body rate (rad/s).

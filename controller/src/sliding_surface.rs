@@ -12,7 +12,6 @@
 use nalgebra::{Matrix3, Vector3};
 
 use crate::error::AttitudeError;
-use crate::quaternion::skew;
 use crate::sig::sig;
 
 /// Parameters of the surface (paper Table 1 for k1, k2, a1, a2; psi is not given).
@@ -80,7 +79,7 @@ impl SurfaceParams {
     /// dS/dt = omegȧ_e + this.
     pub fn surface_rate_kinematic(&self, e: &AttitudeError) -> Vector3<f64> {
         let b = phi_inverse(e.q_e0, &e.q_v, self.q0_guard);
-        let phi_dot = Matrix3::identity() * e.q_e0_dot + skew(&e.q_v_dot);
+        let phi_dot = Matrix3::identity() * e.q_e0_dot + e.q_v_dot.cross_matrix();
         let b_dot = -(b * phi_dot * b);
         let hp = self.h_prime(&e.q_v);
         (b_dot * self.h(&e.q_v) + b * hp.component_mul(&e.q_v_dot)) * 2.0
@@ -89,7 +88,7 @@ impl SurfaceParams {
 
 /// phi(q_e) = q_e0 I + [q_v×] (det phi = q_e0).
 pub fn phi(q_e0: f64, q_v: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::identity() * q_e0 + skew(q_v)
+    Matrix3::identity() * q_e0 + q_v.cross_matrix()
 }
 
 /// phi⁻¹ = q_e0 I - [q_v×] + q_v q_vᵀ / q_e0 in closed form (for a unit quaternion).
@@ -104,7 +103,7 @@ pub fn phi_inverse(q_e0: f64, q_v: &Vector3<f64>, guard: f64) -> Matrix3<f64> {
     } else {
         guard
     };
-    Matrix3::identity() * q0 - skew(q_v) + q_v * q_v.transpose() / q0
+    Matrix3::identity() * q0 - q_v.cross_matrix() + q_v * q_v.transpose() / q0
 }
 
 #[cfg(test)]

@@ -130,11 +130,6 @@ impl RigidBodyState {
     }
 }
 
-/// Skew-symmetric cross-product matrix: `skew(a) b = a × b`.
-pub fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
-}
-
 /// Exponential map of a rotation vector `ψ` (rad): the unit quaternion of the rotation by
 /// `|ψ|` about `ψ/|ψ|`, `exp(ψ) = [cos(|ψ|/2), sin(|ψ|/2) ψ/|ψ|]`.
 pub fn exp_map(psi: &Vector3<f64>) -> UnitQuaternion<f64> {
@@ -152,7 +147,7 @@ pub fn tangent_operator(psi: &Vector3<f64>) -> Matrix3<f64> {
     } else {
         ((1.0 - th.cos()) / th2, (th - th.sin()) / (th2 * th))
     };
-    let s = skew(psi);
+    let s = psi.cross_matrix();
     Matrix3::identity() - s * a + s * s * b
 }
 
@@ -227,7 +222,7 @@ impl RigidBody {
         let jw = self.inertia * body_rates;
         (
             body_rates.cross(&jw),
-            skew(body_rates) * self.inertia - skew(&jw),
+            body_rates.cross_matrix() * self.inertia - jw.cross_matrix(),
         )
     }
 

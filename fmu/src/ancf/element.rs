@@ -141,8 +141,8 @@ fn gradients(s: &ShapeSample, e: &ElementCoords) -> [Vector3<f64>; 5] {
 }
 
 /// The element tangent's parts that live on the 12 x 12 slot pairs `(a, b)`, summed over the
-/// Gauss points: `geo[a][b] I3` (membrane geometric part) and `skew(skew[a][b])` (the exact
-/// bending tangent's `(S_x S_yᵀ - S_y S_xᵀ) ⊗ skew(ũ)ᵀ`).
+/// Gauss points: `geo[a][b] I3` (membrane geometric part) and `skew[a][b].cross_matrix()` (the exact
+/// bending tangent's `(S_x S_yᵀ - S_y S_xᵀ) ⊗ ũ.cross_matrix()ᵀ`).
 struct SlotPairParts {
     geo: [[f64; N_SHAPE]; N_SHAPE],
     skew: [[Vector3<f64>; N_SHAPE]; N_SHAPE],
@@ -163,10 +163,6 @@ fn unit_times(q: usize, w: &[f64; N_SHAPE]) -> impl Fn(usize) -> Vector3<f64> + 
         v[q] = w[a];
         v
     }
-}
-
-fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
 
 impl Kinematics {
@@ -399,7 +395,7 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
     pairs: &mut TangentPairs,
 ) -> f64 {
     let mut energy = 0.0;
-    // The tangent's parts of the form `A ⊗ I3` and `A_ab ⊗ skew(v_ab)` (slot pairs a, b), set
+    // The tangent's parts of the form `A ⊗ I3` and `A_ab ⊗ v_ab.cross_matrix()` (slot pairs a, b), set
     // up only when a tangent is asked for (the residual-only call stays as lean as it was).
     let mut slot_parts = tangent.as_ref().map(|_| SlotPairParts {
         geo: [[0.0; N_SHAPE]; N_SHAPE],
@@ -535,7 +531,7 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
         // Bending geometric part (exact tangent only): Hessian of c̃·n̂ with
         // c̃ = Σ f_i M_i r_(i) (above), S̃ likewise.
         let phi = ct.dot(&k.nhat);
-        let (skx, sky) = (skew(&k.rx), skew(&k.ry));
+        let (skx, sky) = (k.rx.cross_matrix(), k.ry.cross_matrix());
         let mut gmat = [Matrix3::zeros(); N_SHAPE]; // P J_k
         let mut an = [Vector3::zeros(); N_SHAPE]; // J_kᵀ n̂
         let mut au = [Vector3::zeros(); N_SHAPE]; // J_kᵀ ũ
@@ -551,7 +547,7 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
         }
         let il = 1.0 / k.nlen;
         // Membrane geometric part `(N_xx S_xᵀS_x + N_yy S_yᵀS_y + N_xy (S_xᵀS_y + S_yᵀS_x)) ⊗ I3`
-        // and, exact only, the bending term `(S_x S_yᵀ - S_y S_xᵀ) ⊗ skew(ũ)ᵀ`, summed over the
+        // and, exact only, the bending term `(S_x S_yᵀ - S_y S_xᵀ) ⊗ ũ.cross_matrix()ᵀ`, summed over the
         // Gauss points on the 12 x 12 slot pairs.
         // Pairs a <= b, mirrored, so that the sums are symmetric (geo) and antisymmetric (skew)
         // to the last bit.
@@ -631,8 +627,8 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
         }
         for a in 0..N_SHAPE {
             for b in 0..N_SHAPE {
-                // skew(ũ)ᵀ = skew(-ũ).
-                let blk = skew(&parts.skew[a][b]) + Matrix3::identity() * parts.geo[a][b];
+                // ũ.cross_matrix()ᵀ = (-ũ).cross_matrix().
+                let blk = parts.skew[a][b].cross_matrix() + Matrix3::identity() * parts.geo[a][b];
                 for r in 0..3 {
                     for c in 0..3 {
                         kmat[3 * a + r][3 * b + c] += blk[(r, c)];

@@ -198,15 +198,17 @@ pub fn follower_force(
         }
         if let Some(j) = jac.as_mut() {
             // dn = sx_l dE × r_y + sy_l r_x × dE = (sy_l [r_x]× - sx_l [r_y]×) dE
-            let skew = |v: &[f64; 3]| [[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]];
-            let (kx, ky) = (skew(&rx), skew(&ry));
+            let (kx, ky) = (
+                nalgebra::Vector3::from(rx).cross_matrix(),
+                nalgebra::Vector3::from(ry).cross_matrix(),
+            );
             for k in 0..N_SHAPE {
                 for l in 0..N_SHAPE {
                     let f = w * s.s[k];
                     for r in 0..3 {
                         for c in 0..3 {
                             j[3 * k + r][3 * l + c] +=
-                                f * (s.sy[l] * kx[r][c] - s.sx[l] * ky[r][c]);
+                                f * (s.sy[l] * kx[(r, c)] - s.sx[l] * ky[(r, c)]);
                         }
                     }
                 }

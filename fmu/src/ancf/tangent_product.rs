@@ -7,7 +7,7 @@
 //! and stacking the pairs of all the element's Gauss points as the columns of two `36 x k`
 //! matrices `L` and `R` (`k` up to `9 x 14 = 126`), they are the one product `L Rᵀ`, done by
 //! faer's small-matrix kernels (SIMD). The parts of the form `A ⊗ I3` (membrane geometric) and
-//! `A ⊗ skew(v)` stay on the 12 x 12 slot pairs ([`super::element`]). This replaces a loop of
+//! `A ⊗ v.cross_matrix()` stay on the 12 x 12 slot pairs ([`super::element`]). This replaces a loop of
 //! 3 x 3 blocks over the 78 slot pairs per Gauss point: `cargo bench -p netpocket --bench net`
 //! measured the force and exact tangent of one element at 46.9 us with that loop and 39.7 us
 //! this way; the 2 m escape scenario's 8.0-8.5 s window (one

@@ -43,7 +43,7 @@ use crate::ancf::mesh::{Mesh, NODE_DOFS};
 use crate::ancf::net::NetSystem;
 use crate::ancf::shape::{N_DOF, N_SHAPE};
 use crate::ancf::system::{Evaluation, ImplicitSystem, IterationCoefficients, PrescribedMotion};
-use crate::rigid_body::{skew, tangent_operator, RigidBody, RigidBodyState, RIGID_BODY_DOFS};
+use crate::rigid_body::{tangent_operator, RigidBody, RigidBodyState, RIGID_BODY_DOFS};
 use nalgebra::{Matrix3, Vector3};
 use std::collections::HashMap;
 
@@ -200,10 +200,11 @@ pub fn point_force(
 
     // Geometry: ∂δ/∂p = -nᵀ, ∂n/∂p = G, ∂v_rel/∂p = -ω̃_I; target rotation R exp(θ):
     // ∂p_L/∂θ = p̃_L, ∂δ/∂θ = -n_Lᵀ p̃_L, ∂n/∂θ = R(-ñ_L + G_L p̃_L), ∂v_rel/∂θ = -R p̃_L ω̃.
-    let d_point = -f_delta * n.transpose() + f_n * g - f_v * skew(&wi);
-    let (pls, ws) = (skew(&pl), skew(&w));
-    let d_target_rotation =
-        -f_delta * (nl.transpose() * pls) + f_n * r * (gl * pls - skew(&nl)) - f_v * r * pls * ws;
+    let d_point = -f_delta * n.transpose() + f_n * g - f_v * wi.cross_matrix();
+    let (pls, ws) = (pl.cross_matrix(), w.cross_matrix());
+    let d_target_rotation = -f_delta * (nl.transpose() * pls)
+        + f_n * r * (gl * pls - nl.cross_matrix())
+        - f_v * r * pls * ws;
     Some(PointForce {
         penetration: delta,
         penetration_rate: delta_dot,
@@ -214,7 +215,7 @@ pub fn point_force(
         d_target_position: -d_point,
         d_target_rotation,
         d_target_velocity: -f_v,
-        d_target_rates: f_v * skew(&d) * r,
+        d_target_rates: f_v * d.cross_matrix() * r,
     })
 }
 
@@ -553,13 +554,13 @@ impl NetTargetContact {
                 let f_psi = pf.d_target_rotation * tangent;
                 let fx = pf.d_target_position;
                 // Torque on the target, body frame: τ = -Rᵀ (d × F).
-                let dx = skew(&d);
-                let fs = skew(&f);
+                let dx = d.cross_matrix();
+                let fs = f.cross_matrix();
                 let u = rt * d.cross(&f);
                 let tau_p = rt * (fs - dx * pf.d_point);
                 let tau_vp = -(rt * dx * pf.d_point_velocity);
                 let tau_x = -(rt * (fs + dx * fx));
-                let tau_psi = (-skew(&u) - rt * dx * pf.d_target_rotation) * tangent;
+                let tau_psi = (-u.cross_matrix() - rt * dx * pf.d_target_rotation) * tangent;
                 let tau_v = -(rt * dx * pf.d_target_velocity);
                 let tau_w = -(rt * dx * pf.d_target_rates);
                 let kq = pf.d_point * ck + pf.d_point_velocity * cc;

@@ -88,9 +88,6 @@ impl BodyState {
     }
 }
 
-/// The cross-product matrix `[a×]`, shared with the free rigid body.
-pub use crate::rigid_body::skew;
-
 /// Mass properties: mass (kg) and the diagonal body inertia (kg m^2).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MassProperties {

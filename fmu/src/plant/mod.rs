@@ -61,7 +61,7 @@ use crate::capture::winch::ClosingLine;
 
 use anderson::Anderson;
 use attachment::{Attachment, Motions, SlaveMotions, SlotKind, SlotRole};
-use body::{skew, BodyState, MassProperties};
+use body::{BodyState, MassProperties};
 use helpers::Helpers;
 use linear_solver::{pattern_key, unkey, Assembly, Factorised, SymbolicCache};
 use net_contact::{apply_contact, ContactModel, ContactSummary};
@@ -850,7 +850,8 @@ impl Plant {
                         .copy_from(&Matrix3::identity());
                 }
                 let rot = sc1.q.to_rotation_matrix().into_inner();
-                g.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-rot * skew(&p)));
+                g.fixed_view_mut::<3, 3>(0, 3)
+                    .copy_from(&(-rot * p.cross_matrix()));
                 SlotMap {
                     col: isc,
                     free: false,
@@ -1579,8 +1580,9 @@ impl Plant {
                 trip.push((isc + i, isc + i, m));
                 trip.push((itg + i, itg + i, mt));
             }
-            let gyro =
-                |j: &Matrix3<f64>, w: &Vector3<f64>| *j + h * th * (skew(w) * j - skew(&(j * w)));
+            let gyro = |j: &Matrix3<f64>, w: &Vector3<f64>| {
+                *j + h * th * (w.cross_matrix() * j - (j * w).cross_matrix())
+            };
             let (gs, gt) = (gyro(&j, &wt), gyro(&jt, &wtt));
             for a in 0..3 {
                 for b in 0..3 {

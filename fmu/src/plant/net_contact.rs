@@ -23,7 +23,7 @@ use crate::contact::friction::{Friction, Regularisation};
 use crate::contact::law::{DampingLaw, NormalLaw};
 use crate::contact::shape::TargetShape as ContactShape;
 
-use super::body::{skew, BodyState};
+use super::body::BodyState;
 use super::{push_block, SlotMap};
 
 /// Matrix entries (row, col, value), duplicates summed.
@@ -304,12 +304,13 @@ pub(super) fn apply_contact(
                 + nf.force * dn
                 + fn_dir * (-nf.d_penetration_rate * rate_dn.transpose())
                 - fr.d_slip_velocity * (n.dot(&v_rel) * dn + n * rate_dn.transpose())
-                - cv * skew(&(rot * target.w));
+                - cv * (rot * target.w).cross_matrix();
             let d = h * theta * theta * kp + theta * cv;
-            let dw = theta * cv * rot * skew(&rho_b);
-            let trq = skew(&rho_b) * rot.transpose();
+            let dw = theta * cv * rot * rho_b.cross_matrix();
+            let trq = rho_b.cross_matrix() * rot.transpose();
             // The lever arm turns with the point: d(ρ_b x Rᵀ F)/dp gains -[Rᵀ F]x Rᵀ.
-            let lever = skew(&(rot.transpose() * f)) * rot.transpose() * (h * theta * theta);
+            let lever =
+                (rot.transpose() * f).cross_matrix() * rot.transpose() * (h * theta * theta);
             for a in 0..12 {
                 if s[a] == 0.0 {
                     continue;
