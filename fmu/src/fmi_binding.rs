@@ -276,7 +276,7 @@ pub static REAL_PARAMETERS: &[RealParameter] = &[
     real!("ring.side", "m", 0.5, 50.0, false, "side a of the regular octagonal root ring = width of one net module (5.78 m); jointly the ring must hold the target and the rods reach rod.r_tip_closed", scalar plant.rods.ring_side),
     real!("ring.y_root", "m", -20.0, 20.0, false, "distance of the root ring plane from the spacecraft centre of mass along -y (the front face)", scalar plant.rods.y_root),
     real!("rod.length", "m", 1.0, 100.0, false, "rod length L = depth of a net module (12 m); jointly the rods must reach rod.r_tip_closed and the closed pocket be deeper than the target", scalar plant.rods.rod_length),
-    real!("rod.r_tip_closed", "m", 0.0, 50.0, false, "radius of the rod tips at full closure; jointly at most the ring circumradius and within rod.length of it", scalar plant.rods.r_tip_closed),
+    real!("rod.r_tip_closed", "m", 0.0, 50.0, false, "radius of the rod tips at full closure; jointly at most the ring circumradius (of ring.side) and within rod.length of it", scalar plant.rods.r_tip_closed),
     real!("rod.t_close", "s", 0.1, 1e4, false, "closing duration t_close of the rods' quintic profile, which starts at the start time of the experiment", scalar plant.rods.t_close),
     real!("sequence.t_tow_start", "s", 0.0, 1e6, true, "start of the tow phase after the start time of the experiment (phase = 1 from then on)", scalar plant.sequence.t_tow_start),
     real!("net.thread_diameter", "m", 1e-5, 0.1, false, "thread diameter d of the net; jointly below net.mesh_spacing", scalar plant.net.thread_diameter),
@@ -293,12 +293,12 @@ pub static REAL_PARAMETERS: &[RealParameter] = &[
     real!("contact.restitution", "", 0.01, 1.0, false, "coefficient of restitution e", scalar plant.contact.restitution),
     real!("contact.friction", "", 0.0, 10.0, false, "Coulomb friction coefficient mu", scalar plant.contact.friction),
     real!("contact.stick_speed", "m/s", 1e-6, 1.0, false, "friction regularisation (stick) speed v_s", scalar plant.contact.stick_speed),
-    real!("target.radius", "m", 0.01, 40.0, false, "target radius (sphere, cylinder); the default sphere is the hollow shell of 400 kg and 1210 kg m2; jointly the target's bounding sphere must fit inside the root ring and the closed pocket", scalar target_radius),
+    real!("target.radius", "m", 0.01, 40.0, false, "target radius (sphere, cylinder); the default sphere is the hollow shell of 400 kg and 1210 kg m2; jointly the target's bounding sphere must fit inside the root ring (of ring.side) and the closed pocket (of rod.length)", scalar target_radius),
     real!("target.half_extents", "m", 0.01, 40.0, false, "target box half-extents along its body axes (target.shape = 1); jointly the box must fit the pocket as target.radius does", array target_half_extents),
     real!("target.half_height", "m", 0.01, 40.0, false, "target cylinder half-height along its body y axis (target.shape = 2); jointly the cylinder must fit the pocket as target.radius does", scalar target_half_height),
     real!("target.mass", "kg", 0.1, 1e6, false, "target mass (paper: 400 kg)", scalar plant.target.mass),
     real!("target.inertia", "kg.m2", 1e-3, 1e8, false, "target principal moments of inertia about its body axes (paper: 1210 kg m2 each); jointly none may exceed the sum of the other two", array plant.target.inertia),
-    real!("target.q0", "", -1.001, 1.001, false, "initial target attitude quaternion (Hamilton, scalar first, body to inertial; |q| within 1e-3 of 1, normalised)", array target_q0),
+    real!("target.q0", "", -1.001, 1.001, false, "initial target attitude quaternion (Hamilton, scalar first, body to inertial; jointly |q| within 1e-3 of 1; normalised)", array target_q0),
     real!("target.r0", "m", -1e5, 1e5, false, "initial position of the target centre, inertial", array plant.target.r0),
     real!("target.v0", "m/s", -1e3, 1e3, false, "initial target velocity, inertial (escape scenario: 0, -0.005, 0)", array plant.target.v0),
     real!("target.w0", "rad/s", -1.0, 1.0, false, "initial target body rates (spin scenario: 0, 2 deg/s, 0)", array plant.target.w0),
@@ -434,7 +434,7 @@ pub static INTEGER_PARAMETERS: &[IntegerParameter] = &[
         min: 0,
         max: 30,
         tunable: true,
-        description: "step halvings tried before a communication step is discarded (fmi2Discard)",
+        description: "step halvings tried before a communication step is discarded (fmi2Discard); fewer once the failed attempts of one fmi2DoStep have spent 3000 residual evaluations, a factorisation counted as 40",
         get: |s| saturate(s.plant.solver.max_step_halvings),
         set: |s, v| {
             s.plant.solver.max_step_halvings = count(v)?;
@@ -1486,6 +1486,36 @@ mod tests {
         let st = m.plant().unwrap().stats();
         assert_eq!(st.rejected_iterations, 21);
         assert_eq!(st.rejected_factorisations, lu as u64);
+    }
+
+    /// A state in which Newton fails at every step length (the spacecraft and its net at
+    /// `sc.r0` = -1e5 m, its declared min: the roundoff of the coordinates exceeds the
+    /// residual floor) answers its first 10 ms step with fmi2Discard once the failed attempts
+    /// have spent more than [`crate::plant::MAX_REJECTED_WORK_PER_CALL`], naming it: at most
+    /// one attempt beyond the bound (`max_newton_iter` iterations, a factorisation at most per
+    /// iteration), instead of every halving of every internal step of the call.
+    #[test]
+    fn a_step_that_fails_at_every_length_ends_within_the_work_bound() {
+        use crate::plant::{FACTOR_COST_EVALS, MAX_REJECTED_WORK_PER_CALL};
+        let mut m = model();
+        set(&mut m, "sc.r0[3]", -1e5);
+        m.exit_initialization().unwrap();
+        let reason = match m.do_step(0.0, 0.01) {
+            StepOutcome::Discard { reason, .. } => reason,
+            o => panic!("expected a discard, got {o:?}"),
+        };
+        assert!(
+            reason.contains("failed step attempts") && reason.contains("more than the 3000"),
+            "{reason}"
+        );
+        let st = m.plant().unwrap().stats();
+        let spent =
+            st.rejected_iterations as f64 + FACTOR_COST_EVALS * st.rejected_factorisations as f64;
+        let attempt = m.settings().plant.solver.max_newton_iter as f64 * (1.0 + FACTOR_COST_EVALS);
+        assert!(
+            spent > MAX_REJECTED_WORK_PER_CALL && spent <= MAX_REJECTED_WORK_PER_CALL + attempt,
+            "{spent} residual evaluations' worth of failed work: {st:?}"
+        );
     }
 
     /// Serialise at 0.1 s, run on to 0.2 s; the state restored into a fresh instance (plant

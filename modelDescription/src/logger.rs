@@ -98,10 +98,11 @@ impl Logger {
         Ok(())
     }
 
-    /// Whether a message in `category` would be passed on: errors and fatal always are, the
-    /// rest when its category (or `logAll`) is switched on.
+    /// Whether a message in `category` would be passed on: refusals (discard, error, fatal)
+    /// always are, so that an importer that instantiates with `loggingOn` false still learns
+    /// why a call was refused; the rest when its category (or `logAll`) is switched on.
     pub fn enabled(&self, status: Status, category: &str) -> bool {
-        if matches!(status, Status::Error | Status::Fatal) {
+        if matches!(status, Status::Discard | Status::Error | Status::Fatal) {
             return true;
         }
         self.categories
@@ -146,5 +147,30 @@ impl Logger {
                 msg.as_ptr() as *const c_char,
             )
         };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// With logging off and every category switched off, a refusal's reason is still passed
+    /// on; a warning or an event is not.
+    #[test]
+    fn refusals_are_logged_whatever_the_categories() {
+        let names = [
+            "logEvents",
+            "logStatusWarning",
+            "logStatusDiscard",
+            "logStatusError",
+            "logStatusFatal",
+        ];
+        let mut l = Logger::new(None, std::ptr::null_mut(), "i", false, &names);
+        l.set_debug_logging(false, &[]).unwrap();
+        for s in [Status::Discard, Status::Error, Status::Fatal] {
+            assert!(l.enabled(s, category_for(s)), "{s:?}");
+        }
+        assert!(!l.enabled(Status::Warning, "logStatusWarning"));
+        assert!(!l.enabled(Status::Ok, "logEvents"));
     }
 }

@@ -480,7 +480,7 @@ impl PlantParams {
             return Err(ParamError::new(
                 "net.thread_diameter",
                 format!(
-                    "{} m threads do not fit a {} m mesh spacing",
+                    "{} m threads do not fit a net.mesh_spacing of {} m",
                     n.thread_diameter, n.mesh_spacing
                 ),
             ));
@@ -539,14 +539,14 @@ impl PlantParams {
         if rb >= inr {
             return Err(ParamError::new(
                 "target.radius",
-                format!("the target (bounding radius {rb:.3} m) is larger than the pocket (root ring inradius {inr:.3} m)"),
+                format!("the target (bounding radius {rb:.3} m) is larger than the pocket (root ring inradius {inr:.3} m, ring.side = {} m)", self.rods.ring_side),
             ));
         }
         let depth = self.rods.rod_length * self.rods.theta_close().cos();
         if 2.0 * rb >= depth {
             return Err(ParamError::new(
                 "target.radius",
-                format!("the target (bounding diameter {:.3} m) is larger than the closed pocket ({depth:.3} m deep)", 2.0 * rb),
+                format!("the target (bounding diameter {:.3} m) is larger than the closed pocket ({depth:.3} m deep, rod.length = {} m)", 2.0 * rb, self.rods.rod_length),
             ));
         }
         self.winch.validate()?;

@@ -98,8 +98,8 @@ impl RodGeometry {
             return Err(ParamError::new(
                 "rod.r_tip_closed",
                 format!(
-                    "{} m is beyond the ring circumradius {r:.4} m: the rods would open outwards",
-                    self.r_tip_closed
+                    "{} m is beyond the ring circumradius {r:.4} m (ring.side = {} m): the rods would open outwards",
+                    self.r_tip_closed, self.ring_side
                 ),
             ));
         }
@@ -107,8 +107,8 @@ impl RodGeometry {
             return Err(ParamError::new(
                 "rod.r_tip_closed",
                 format!(
-                    "rods of {} m cannot reach radius {} m from the ring circumradius {r:.4} m",
-                    self.rod_length, self.r_tip_closed
+                    "rods of rod.length = {} m cannot reach radius {} m from the ring circumradius {r:.4} m (ring.side = {} m)",
+                    self.rod_length, self.r_tip_closed, self.ring_side
                 ),
             ));
         }

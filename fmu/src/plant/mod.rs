@@ -406,6 +406,19 @@ struct SlotMap {
 /// values). A shorter step makes no progress worth its work: the step is discarded instead.
 pub const MIN_INTERNAL_STEP: f64 = 1e-9;
 
+/// Most work the failed step attempts of one [`Plant::step_to`] call (one `fmi2DoStep`) may
+/// spend, in residual evaluations with each factorisation counted as [`FACTOR_COST_EVALS`]:
+/// 3,000, about three failed attempts at the default `solver.max_newton_iter` (100 iterations
+/// and some 25 factorisations each when Newton stagnates), 2 s of CPU on the default 1 m mesh.
+/// Beyond it the call ends with [`PlantError::Discard`] naming the work spent. Without it a
+/// state in which Newton fails at every step length (a net 1e5 m from the origin, where the
+/// roundoff of its coordinates exceeds the residual floor; a target thrown in at 1,000 m/s)
+/// retried each of the call's internal steps up to `max_step_halvings` times: one 10 ms step
+/// cost 85,000 such evaluations (64 s of CPU). The escape scenario's two failed attempts
+/// (one each in two 10 ms calls) cost 1,140 and 1,060. A count, not a clock: the answer does
+/// not depend on the machine, so a restored FMU state replays it exactly.
+pub const MAX_REJECTED_WORK_PER_CALL: f64 = 3000.0;
+
 /// The internal-step floor at the end time `t_end` (s), see [`MIN_INTERNAL_STEP`].
 pub fn internal_step_floor(t_end: f64) -> f64 {
     let a = t_end.abs();
@@ -664,8 +677,9 @@ impl Plant {
     /// Advances to `t_end` (s) with internal steps of at most `solver.step`, the last one ending
     /// exactly at `t_end`. A failed step is retried with halved steps (up to
     /// `solver.max_step_halvings` times, and not below [`internal_step_floor`]); if it still
-    /// fails the plant keeps the state of the last completed internal step and returns
-    /// [`PlantError::Discard`] with the reason.
+    /// fails, or once the call's failed attempts have spent more than
+    /// [`MAX_REJECTED_WORK_PER_CALL`], the plant keeps the state of the last completed
+    /// internal step and returns [`PlantError::Discard`] with the reason.
     pub fn step_to(&mut self, t_end: f64) -> Result<(), PlantError> {
         if !t_end.is_finite() || t_end < self.state.t - 1e-12 {
             return Err(PlantError::Discard(format!(
@@ -675,6 +689,8 @@ impl Plant {
         }
         let h_max = self.params.solver.step;
         self.peaks = IntervalPeaks::default();
+        // Iterations and factorisations of this call's failed attempts.
+        let (mut failed_iterations, mut failed_factorisations) = (0u64, 0u64);
         while t_end - self.state.t > 1e-12 * t_end.abs().max(1.0) {
             let remaining = t_end - self.state.t;
             let mut h = if remaining <= h_max * (1.0 + 1e-6) {
@@ -712,6 +728,16 @@ impl Plant {
                         last_err = e;
                         self.stats.rejected_iterations += work.iterations;
                         self.stats.rejected_factorisations += work.factorisations;
+                        failed_iterations += work.iterations;
+                        failed_factorisations += work.factorisations;
+                        let spent = failed_iterations as f64
+                            + FACTOR_COST_EVALS * failed_factorisations as f64;
+                        if spent > MAX_REJECTED_WORK_PER_CALL {
+                            return Err(PlantError::Discard(format!(
+                                "at t = {:.6} s, the failed step attempts of this communication step spent {failed_iterations} Newton iterations and {failed_factorisations} factorisations ({spent} residual evaluations, a factorisation counted as {FACTOR_COST_EVALS}), more than the {MAX_REJECTED_WORK_PER_CALL} one fmi2DoStep may spend on failed attempts; the last, step {h:.3e} s after {attempt} halvings: {last_err}",
+                                self.state.t
+                            )));
+                        }
                         if attempt < self.params.solver.max_step_halvings {
                             self.stats.retries += 1;
                             h *= 0.5;
