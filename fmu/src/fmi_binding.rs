@@ -60,10 +60,30 @@ pub mod vr {
     pub const VTK_DIR: u32 = 0;
 }
 
-/// Bound of the inputs `torque[1..3]` (N m) and `force[1..3]` (N): 1e6, three orders of
-/// magnitude beyond the commands of the scenarios on a 1210 kg spacecraft (an input beyond
-/// it is refused at fmi2SetReal naming it, rather than failing Newton later).
-pub const MAX_INPUT: f64 = 1e6;
+/// Bound of the input `force[1..3]` (N): 1e6, four orders of magnitude beyond the commands
+/// of the scenarios (55 N at most) on a 1210 kg spacecraft (an input beyond it is refused at
+/// fmi2SetReal naming it, rather than failing Newton later).
+pub const MAX_FORCE: f64 = 1e6;
+
+/// Bound of the input `torque[1..3]` (N m): 1e5, three orders of magnitude beyond the
+/// commands of the scenarios (36 N m at most), 23 rad/s^2 on the smallest paper moment
+/// (4282 kg m^2). Two 10 ms steps from rest at 1e5 N m take 119 Newton iterations; at 1e6 N m
+/// the whipped net makes Newton fail at every step length.
+pub const MAX_TORQUE: f64 = 1e5;
+
+/// Bound of the initial positions `sc.r0` and `target.r0` (m): 100. The plant's inertial
+/// frame is local: it leaves out the orbital (Hill) accelerations, about `3 n^2 r`
+/// (3.6e-4 m/s^2 at 100 m in low Earth orbit, 7 cm over a 20 s capture, the escape
+/// scenario's drift), which grow with the distance from the frame's origin. The roundoff of
+/// the net's coordinates grows with it too: from 1 km Newton retries and needs five times the
+/// iterations, from 10 km it fails at every step length.
+pub const MAX_POSITION: f64 = 100.0;
+
+/// Bound of the initial velocities `sc.v0` and `target.v0` (m/s): 10, a hundred times the
+/// fastest approach the scenarios study (0.1 m/s, the quick scenario; the paper's escape is
+/// 5 mm/s). At 1,000 m/s a body crosses 5 m in one default internal step and the contact
+/// makes Newton fail at every step length.
+pub const MAX_SPEED: f64 = 10.0;
 
 /// Most internal steps one `fmi2DoStep` takes: 4,000 (20 s, the whole scenario, at the
 /// default 5 ms step). A communication step that needs more is discarded before any work, so
@@ -270,8 +290,8 @@ pub static REAL_PARAMETERS: &[RealParameter] = &[
     real!("sc.inertia", "kg.m2", 1e-2, 1e8, false, "spacecraft principal moments of inertia about its body axes (paper: 4282, 12736, 14498 kg m2); jointly none may exceed the sum of the other two", array plant.spacecraft.inertia),
     real!("sc.half_extents", "m", 1e-3, 100.0, false, "half-extents of the box drawn for the spacecraft in the VTK output (visual only)", array plant.spacecraft.half_extents),
     real!("sc.q0", "", -1.001, 1.001, false, "initial spacecraft attitude quaternion (Hamilton, scalar first, body to inertial; jointly |q| within 1e-3 of 1; normalised); the rods and the net turn with it", array sc_q0),
-    real!("sc.r0", "m", -1e5, 1e5, false, "initial spacecraft position, inertial; the rods and the net move with it", array sc_r0),
-    real!("sc.v0", "m/s", -1e3, 1e3, false, "initial spacecraft velocity, inertial; the net moves rigidly with it", array sc_v0),
+    real!("sc.r0", "m", -MAX_POSITION, MAX_POSITION, false, "initial spacecraft position, inertial; the rods and the net move with it", array sc_r0),
+    real!("sc.v0", "m/s", -MAX_SPEED, MAX_SPEED, false, "initial spacecraft velocity, inertial; the net moves rigidly with it", array sc_v0),
     real!("sc.w0", "rad/s", -1.0, 1.0, false, "initial spacecraft body rates; the net turns rigidly with it", array sc_w0),
     real!("ring.side", "m", 0.5, 50.0, false, "side a of the regular octagonal root ring = width of one net module (5.78 m); jointly the ring must hold the target and the rods reach rod.r_tip_closed", scalar plant.rods.ring_side),
     real!("ring.y_root", "m", -20.0, 20.0, false, "distance of the root ring plane from the spacecraft centre of mass along -y (the front face)", scalar plant.rods.y_root),
@@ -299,8 +319,8 @@ pub static REAL_PARAMETERS: &[RealParameter] = &[
     real!("target.mass", "kg", 0.1, 1e6, false, "target mass (paper: 400 kg)", scalar plant.target.mass),
     real!("target.inertia", "kg.m2", 1e-3, 1e8, false, "target principal moments of inertia about its body axes (paper: 1210 kg m2 each); jointly none may exceed the sum of the other two", array plant.target.inertia),
     real!("target.q0", "", -1.001, 1.001, false, "initial target attitude quaternion (Hamilton, scalar first, body to inertial; jointly |q| within 1e-3 of 1; normalised)", array target_q0),
-    real!("target.r0", "m", -1e5, 1e5, false, "initial position of the target centre, inertial", array plant.target.r0),
-    real!("target.v0", "m/s", -1e3, 1e3, false, "initial target velocity, inertial (escape scenario: 0, -0.005, 0)", array plant.target.v0),
+    real!("target.r0", "m", -MAX_POSITION, MAX_POSITION, false, "initial position of the target centre, inertial", array plant.target.r0),
+    real!("target.v0", "m/s", -MAX_SPEED, MAX_SPEED, false, "initial target velocity, inertial (escape scenario: 0, -0.005, 0)", array plant.target.v0),
     real!("target.w0", "rad/s", -1.0, 1.0, false, "initial target body rates (spin scenario: 0, 2 deg/s, 0)", array plant.target.w0),
     real!("winch.hold_tension", "N", 1e-3, 1e5, false, "tension each torque-controlled winch holds on its cord once reeled in", scalar plant.winch.hold_tension),
     real!("winch.t_start", "s", 0.0, 1e6, false, "time after the start time of the experiment at which the winches start reeling in their cords", scalar plant.winch.t_start),
@@ -434,7 +454,7 @@ pub static INTEGER_PARAMETERS: &[IntegerParameter] = &[
         min: 0,
         max: 30,
         tunable: true,
-        description: "step halvings tried before a communication step is discarded (fmi2Discard); fewer once the failed attempts of one fmi2DoStep have spent 3000 residual evaluations, a factorisation counted as 40",
+        description: "step halvings tried before a communication step is discarded (fmi2Discard); fewer once the failed attempts of one fmi2DoStep have spent 6000 residual evaluations, a factorisation counted as 40",
         get: |s| saturate(s.plant.solver.max_step_halvings),
         set: |s, v| {
             s.plant.solver.max_step_halvings = count(v)?;
@@ -628,25 +648,27 @@ fn build_description() -> ModelDescription {
         .default_experiment(0.0, 20.0, 0.01)
         .unit(Unit::si("N.s", [1, 1, -1, 0, 0, 0, 0, 0]))
         .unit(Unit::si("N.m.s", [1, 2, -1, 0, 0, 0, 0, 0]));
-    for (base, name, unit, desc) in [
+    for (base, name, unit, desc, bound) in [
         (
             vr::TORQUE,
             "torque",
             "N.m",
             "control torque on the spacecraft, body frame",
+            MAX_TORQUE,
         ),
         (
             vr::FORCE,
             "force",
             "N",
             "control force on the spacecraft, inertial frame",
+            MAX_FORCE,
         ),
     ] {
         for (i, n) in components(name, 3).iter().enumerate() {
             b = b.variable(
                 ScalarVariable::real_input(n, base + i as u32, 0.0, unit, desc)
-                    .min(-MAX_INPUT)
-                    .max(MAX_INPUT)
+                    .min(-bound)
+                    .max(bound)
                     .range_in_description(),
             );
         }
@@ -1488,30 +1510,35 @@ mod tests {
         assert_eq!(st.rejected_factorisations, lu as u64);
     }
 
-    /// A state in which Newton fails at every step length (the spacecraft and its net at
-    /// `sc.r0` = -1e5 m, its declared min: the roundoff of the coordinates exceeds the
-    /// residual floor) answers its first 10 ms step with fmi2Discard once the failed attempts
-    /// have spent more than [`crate::plant::MAX_REJECTED_WORK_PER_CALL`], naming it: at most
-    /// one attempt beyond the bound (`max_newton_iter` iterations, a factorisation at most per
-    /// iteration), instead of every halving of every internal step of the call.
+    /// A step that cannot converge at any length (a tolerance no residual meets), with the
+    /// most iterations and halvings the parameters allow, answers fmi2Discard once the failed
+    /// attempts of the call have spent more than [`crate::plant::MAX_REJECTED_WORK_PER_CALL`],
+    /// naming it: at most one attempt beyond the bound (`max_newton_iter` iterations, a
+    /// factorisation at most per iteration), instead of 31 attempts of 1,000 iterations.
     #[test]
     fn a_step_that_fails_at_every_length_ends_within_the_work_bound() {
         use crate::plant::{FACTOR_COST_EVALS, MAX_REJECTED_WORK_PER_CALL};
         let mut m = model();
-        set(&mut m, "sc.r0[3]", -1e5);
+        set_int(&mut m, "net.n_around", 3);
+        set_int(&mut m, "net.n_along", 6);
         m.exit_initialization().unwrap();
-        let reason = match m.do_step(0.0, 0.01) {
+        run(&mut m, 0.0, 0.02, 0.01);
+        set(&mut m, "solver.newton_tol", 1e-300);
+        set(&mut m, "solver.newton_dx_tol", 1e-300);
+        set_int(&mut m, "solver.max_newton_iter", 1000);
+        set_int(&mut m, "solver.max_step_halvings", 30);
+        let reason = match m.do_step(0.02, 0.01) {
             StepOutcome::Discard { reason, .. } => reason,
             o => panic!("expected a discard, got {o:?}"),
         };
         assert!(
-            reason.contains("failed step attempts") && reason.contains("more than the 3000"),
+            reason.contains("failed step attempts") && reason.contains("more than the 6000"),
             "{reason}"
         );
         let st = m.plant().unwrap().stats();
         let spent =
             st.rejected_iterations as f64 + FACTOR_COST_EVALS * st.rejected_factorisations as f64;
-        let attempt = m.settings().plant.solver.max_newton_iter as f64 * (1.0 + FACTOR_COST_EVALS);
+        let attempt = 1000.0 * (1.0 + FACTOR_COST_EVALS);
         assert!(
             spent > MAX_REJECTED_WORK_PER_CALL && spent <= MAX_REJECTED_WORK_PER_CALL + attempt,
             "{spent} residual evaluations' worth of failed work: {st:?}"

@@ -408,16 +408,17 @@ pub const MIN_INTERNAL_STEP: f64 = 1e-9;
 
 /// Most work the failed step attempts of one [`Plant::step_to`] call (one `fmi2DoStep`) may
 /// spend, in residual evaluations with each factorisation counted as [`FACTOR_COST_EVALS`]:
-/// 3,000, about three failed attempts at the default `solver.max_newton_iter` (100 iterations
-/// and some 25 factorisations each when Newton stagnates), 2 s of CPU on the default 1 m mesh.
+/// 6,000, about six failed attempts at the default `solver.max_newton_iter` (100 iterations
+/// and some 25 factorisations each when Newton stagnates), 4 s of CPU on the default 1 m mesh.
 /// Beyond it the call ends with [`PlantError::Discard`] naming the work spent. Without it a
-/// state in which Newton fails at every step length (a net 1e5 m from the origin, where the
-/// roundoff of its coordinates exceeds the residual floor; a target thrown in at 1,000 m/s)
-/// retried each of the call's internal steps up to `max_step_halvings` times: one 10 ms step
-/// cost 85,000 such evaluations (64 s of CPU). The escape scenario's two failed attempts
-/// (one each in two 10 ms calls) cost 1,140 and 1,060. A count, not a clock: the answer does
-/// not depend on the machine, so a restored FMU state replays it exactly.
-pub const MAX_REJECTED_WORK_PER_CALL: f64 = 3000.0;
+/// state in which Newton fails at every step length retried each of the call's internal steps
+/// up to `max_step_halvings` times: a target thrown in at 1,000 m/s spent 85,000 such
+/// evaluations (64 s of CPU) in one 10 ms step. The main scenarios' failed attempts (10 ms
+/// communication steps, 1 m mesh) cost at most 1,140 in one call (escape) and 3,180 (spin,
+/// three attempts in the call ending at 9.29 s): the bound is about twice the largest. A
+/// count, not a clock: the answer does not depend on the machine, so a restored FMU state
+/// replays it exactly.
+pub const MAX_REJECTED_WORK_PER_CALL: f64 = 6000.0;
 
 /// The internal-step floor at the end time `t_end` (s), see [`MIN_INTERNAL_STEP`].
 pub fn internal_step_floor(t_end: f64) -> f64 {
