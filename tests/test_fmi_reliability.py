@@ -151,34 +151,59 @@ def test_an_accepted_bad_value_gives_finite_outputs_after_every_ok_step(bad_valu
     assert all(r["finite"] for r in bad_value_sample), [r for r in bad_value_sample if not r["finite"]]
 
 
-def test_every_refusal_of_a_bad_value_names_its_variable(bad_value_sample):
-    unnamed = [r for r in bad_value_sample if not r["names_variable"]]
+def test_every_refusal_of_a_bad_value_names_its_cause(bad_value_sample):
+    """Every refusal's message names the variable set, or, for a discarded step, the condition
+    it met with its values; discards are logged with loggingOn false too (the sample's
+    instances log nothing else)."""
+    unnamed = [r for r in bad_value_sample if not (r["names_variable"] or r["names_condition"])]
     assert not unnamed, unnamed[:3]
+
+
+#: Start states in which the plant's Newton fails at every step length (issue 28: each took
+#: more than 60 s in one fmi2DoStep): the net 1e5 m from the origin, a target thrown in at
+#: 1,000 m/s along the pocket axis and across it, the spacecraft at 1,000 m/s.
+EXTREME_STARTS = [("sc.r0[2]", "min"), ("target.v0[3]", "min"), ("target.v0[3]", "max"), ("sc.v0[3]", "max")]
+
+
+def test_an_extreme_start_state_steps_promptly_or_discards_naming_the_condition(plant_dir):
+    """Each step of such a start returns within a few seconds (the plant bounds the work its
+    failed attempts spend in one fmi2DoStep); a discard names the condition it met."""
+    target = rl.Target(plant_dir)
+    cases = rl.bad_value_cases(target)
+    chosen = [i for i, c in enumerate(cases) if (c["var"], c["label"]) in EXTREME_STARTS and c["phase"] == "start"]
+    assert len(chosen) == len(EXTREME_STARTS)
+    out = run_items({"kind": "bad_values", "dir": str(plant_dir)}, chosen, TIMEOUT)
+    assert not out.hangs and not out.crashes, (out.hangs, out.crashes)
+    for r in out.results:
+        assert r["slowest_s"] < 10.0, (r["var"], r["label"], r["slowest_s"])
+        assert r["refused_at"] is None or r["names_variable"] or r["names_condition"], r
 
 
 def test_declared_bounds_are_accepted(fmu):
     """FMI 2.0 section 2.2.7: min and max are inclusive; a value at a declared bound is inside
-    the range the FMU declares it is designed for (first 12 bounded variables per FMU). The one
-    exception is a constraint between variables, which min and max cannot express: a bound may
-    be refused with the other variables at their starts only if the refusal names another
-    variable and the description of one of the two states the constraint ("jointly ...
-    <the other's name>")."""
-    names = sorted({c["var"] for c in rl.bad_value_cases(fmu[2]) if c["label"] in ("min", "max")})[:12]
+    the range the FMU declares it is designed for (first 12 bounded variables per FMU, and
+    every variable whose description states a constraint with another). The one exception
+    is a constraint between variables, which min and max cannot express: a bound may be
+    refused with the other variables at their starts only if the description of the variable
+    or of the one the refusal names states the constraint ("jointly ...")."""
+    bounded = sorted({c["var"] for c in rl.bad_value_cases(fmu[2]) if c["label"] in ("min", "max")})
+    jointly = {v.name for v in fmu[2].md.modelVariables if "jointly" in (v.description or "")}
+    names = set(bounded[:12]) | (jointly & set(bounded))
     results = _bad_values(fmu, lambda c: c["label"] in ("min", "max") and c["var"] in names)
-    descriptions = {v.name: v.description or "" for v in fmu[2].md.modelVariables}
-
-    def joint(r) -> bool:
-        var = r["var"]
-        for other, text in descriptions.items():
-            if other == var or other not in r["message"]:
-                continue
-            mine = descriptions[var]
-            if ("jointly" in mine and other in mine) or ("jointly" in text and var in text):
-                return True
-        return False
-
-    refused = [(r["var"], r["label"], r["message"][-120:]) for r in results if r["refused_at"] and not joint(r)]
+    refused = [(r["var"], r["label"], r["message"][-120:]) for r in results if r["refused_at"] and not r["joint"]]
     assert not refused, refused
+
+
+def test_a_refusal_is_joint_only_if_a_description_states_the_constraint(plant_dir):
+    """The suite's classification of bound refusals, on the plant's own descriptions: a
+    message naming a partner the description names is joint, one naming an unrelated variable
+    or none is not."""
+    t = rl.Target(plant_dir)
+    assert rl.joint_refusal(t, "net.mesh_spacing", "parameter net.thread_diameter: 0.001 m threads do not fit")
+    assert rl.joint_refusal(t, "sc.q0[2]", "parameter sc.q0[1..4]: quaternion norm 1.41 is not within 0.001 of 1")
+    assert not rl.joint_refusal(t, "sc.mass", "parameter sc.mass: below its min")
+    assert not rl.joint_refusal(t, "net.mesh_spacing", "parameter sc.mass: 0 kg")
+    assert not rl.joint_refusal(t, "sc.v0[3]", "fmi2DoStep: step discarded at 0.005 s: newton: no convergence")
 
 
 # ---------------------------------------------------------------- hostile probes

@@ -15,6 +15,7 @@ import hashlib
 import math
 import os
 import random
+import re
 import struct
 import threading
 import time
@@ -380,7 +381,7 @@ def run_bad_value(target: Target, slave: FMU2Slave, case: dict, steps: int = 2, 
     def attempt(fn: str, method: str, *args) -> bool:
         st, _, _, lines = s.call(fn, method, *args)
         if st >= fo.DISCARD and out["refused_at"] is None:
-            out.update(refused_at=fn, status=fo.STATUS_NAMES[st], message=" | ".join(lines)[-400:])
+            out.update(refused_at=fn, status=fo.STATUS_NAMES[st], message=" | ".join(lines)[-1500:])
         return st <= fo.WARNING
 
     try:
@@ -402,8 +403,31 @@ def run_bad_value(target: Target, slave: FMU2Slave, case: dict, steps: int = 2, 
     finally:
         s.free()
     out["names_variable"] = out["refused_at"] is None or v.name.split("[")[0] in out["message"]
+    # A discarded step (FMI 2.0 section 4.2.2: the step could succeed smaller) may instead name
+    # the condition it met, with its values ("... discarded at 0.005 s: <condition>").
+    out["names_condition"] = (out["status"] == "discard" and out["refused_at"] == "fmi2DoStep"
+                              and re.search(r"discarded at \S+ s: .*\d", out["message"]) is not None)
+    out["joint"] = out["refused_at"] is not None and joint_refusal(target, v.name, out["message"])
     out["slowest_s"] = s.slowest[0]
     return out
+
+
+def joint_refusal(target: Target, var: str, message: str) -> bool:
+    """Whether a refusal of `var` is one of a constraint between variables, which min and max
+    cannot express: the description of `var` or of a variable the message names states the
+    constraint ("jointly ..."), naming the other; or, for a component of an array (a quaternion,
+    principal moments), `var`'s description states it and the message names the array."""
+    descriptions = {v.name: v.description or "" for v in target.md.modelVariables}
+    mine = descriptions.get(var, "")
+    base = var.split("[")[0]
+    if "jointly" in mine and "[" in var and re.search(rf"(?<![\w.]){re.escape(base)}(\[|:)", message):
+        return True
+    for other, text in descriptions.items():
+        if other == var or other.split("[")[0] == base or other not in message:
+            continue
+        if ("jointly" in mine and other.split("[")[0] in mine) or ("jointly" in text and base in text):
+            return True
+    return False
 
 
 # ------------------------------------------------------------------ load/unload cycles

@@ -259,18 +259,25 @@ def summarise_sequences(o: Outcome) -> dict:
 
 
 def summarise_bad_values(o: Outcome, cases: list[dict]) -> dict:
-    """Per bad-value case: refused or accepted, message naming the variable, finite outputs;
-    declared bounds refused."""
+    """Per bad-value case: refused or accepted, message naming its cause (the variable, or for
+    a discarded step the condition), finite outputs; declared bounds refused, split into those
+    a constraint between variables explains, the other refusals of the value (at fmi2SetReal
+    or at initialisation) and the values accepted whose steps were then discarded."""
     res = o.results
+    bounds = [r for r in res if r["label"] in ("min", "max") and r["refused_at"] is not None]
+    discarded = [r for r in bounds if not r["joint"] and r["refused_at"] == "fmi2DoStep"]
     return {
         "cases": len(cases),
         "hangs": [{**h, "case": cases[h["item"]] if h["item"] is not None else None} for h in o.hangs],
         "crashes": [{**c, "case": cases[c["item"]] if c["item"] is not None else None} for c in o.crashes],
         "refused": sum(r["refused_at"] is not None for r in res),
         "accepted": sum(r["refused_at"] is None for r in res),
-        "unnamed_refusals": [r for r in res if not r["names_variable"]],
+        "unnamed_refusals": [r for r in res if not (r["names_variable"] or r["names_condition"])],
+        "condition_named": sum(not r["names_variable"] and r["names_condition"] for r in res),
         "nonfinite_after_ok": [r for r in res if not r["finite"]],
-        "bounds_refused": [r for r in res if r["label"] in ("min", "max") and r["refused_at"] is not None],
+        "bounds_refused_joint": [r for r in bounds if r["joint"]],
+        "bounds_refused": [r for r in bounds if not r["joint"] and r not in discarded],
+        "bounds_step_discarded": discarded,
         "slowest_s": max((r["slowest_s"] for r in res), default=0.0),
         "seconds": o.seconds,
     }
@@ -323,17 +330,26 @@ def report_markdown(figures: dict) -> str:
               "Every Real parameter and input set to NaN, +inf, -inf, -1, 1e300, 0 and its declared "
               "finite bounds, before initialisation and (inputs, tunable parameters) between steps; "
               "then initialisation and two steps of 0.01 s.", "",
-              "| FMU | cases | hangs | crashes | refused | accepted | refusal not naming the variable | "
-              "declared bound refused | non-finite output after OK | largest call |",
-              "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+              "| FMU | cases | hangs | crashes | refused | accepted | refusal not naming its cause | "
+              "discard naming its condition | declared bound refused | declared bound refused jointly | "
+              "declared bound accepted, step discarded | non-finite output after OK | largest call |",
+              "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     for name, b in figures["bad_values"].items():
         lines.append(f"| {name} | {b['cases']:,} | {len(b['hangs'])} | {len(b['crashes'])} | {b['refused']} | "
-                     f"{b['accepted']} | {len(b['unnamed_refusals'])} | {len(b['bounds_refused'])} | "
+                     f"{b['accepted']} | {len(b['unnamed_refusals'])} | {b['condition_named']} | "
+                     f"{len(b['bounds_refused'])} | {len(b['bounds_refused_joint'])} | "
+                     f"{len(b['bounds_step_discarded'])} | "
                      f"{len(b['nonfinite_after_ok'])} | {_fmt_s(b['slowest_s'])} |")
     for name, b in figures["bad_values"].items():
         for h in b["hangs"][:8]:
             c = h["case"] or {}
             lines.append(f"- hang: {name} {c.get('var')} = {c.get('label')} ({c.get('phase')})")
+        for kind, rows in (("refusal not naming its cause", b["unnamed_refusals"]),
+                           ("declared bound refused", b["bounds_refused"]),
+                           ("declared bound accepted, step discarded", b["bounds_step_discarded"])):
+            for r in rows[:20]:
+                lines.append(f"- {kind}: {name} {r['var']} = {r['label']} ({r['phase']}), {r['status']} at "
+                             f"{r['refused_at']}: {r['message'][-160:] or '(no message)'}")
     lines += ["", "## Hostile probes", "",
               "A communication step far beyond the models' time scales and start times away from 0; "
               "each must return (any status) within the timeout.", "",
@@ -362,11 +378,17 @@ NOTES = (
     "'{\"kind\": \"sequences\", \"dir\": \"<extracted FMU>\", \"items\": [SEED]}'` prints its "
     "findings. \"Legal refused\" counts calls the FMU refused as an illegal call sequence in a "
     "state where FMI 2.0 section 4.2.4 allows them; \"hang\" is a call with no return within the "
-    "timeout (the worker is then killed and the next item runs in a new one). \"Declared bound "
-    "refused\" counts every refusal of a value at its min or max with the other variables at "
-    "their starts, including those a constraint between variables explains (stated in the "
-    "descriptions, \"jointly ...\"); tests/test_fmi_reliability.py, the short version of this "
-    "suite, accepts only those."
+    "timeout (the worker is then killed and the next item runs in a new one). A refusal names its "
+    "cause when its message names the variable set, or, for a discarded step (FMI 2.0 section "
+    "4.2.2), states the condition it met with its values (\"discard naming its condition\"). "
+    "\"Declared bound refused jointly\" counts the refusals of a value at its min or max, with the "
+    "other variables at their starts, that a constraint between variables explains: the "
+    "description of the variable or of the one the message names states it (\"jointly ...\"); "
+    "\"declared bound refused\" counts the others, which FMI 2.0 section 2.2.7 (inclusive bounds) "
+    "does not allow (refused at fmi2SetReal or at initialisation); \"declared bound accepted, step "
+    "discarded\" counts values at a bound that were accepted and from which a step of 0.01 s was "
+    "then discarded (fmi2Discard, FMI 2.0 section 4.2.2), listed with their reasons. "
+    "tests/test_fmi_reliability.py, the short version of this suite, accepts only joint ones."
 )
 
 
