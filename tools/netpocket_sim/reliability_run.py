@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import select
 import shutil
 import subprocess
@@ -283,6 +284,16 @@ def summarise_bad_values(o: Outcome, cases: list[dict]) -> dict:
     }
 
 
+def _reason(message: str, width: int = 200) -> str:
+    """The reason a refusal's log gives: its last message without the status and category
+    prefixes ("[discard] [logStatusDiscard] fmi2DoStep: step ... discarded at ... s: "), at
+    most `width` characters."""
+    last = message.split(" | ")[-1]
+    last = re.sub(r"^(\[\w+\] )+", "", last)
+    last = re.sub(r"^fmi2\w+: step \S+ s \+ \S+ s discarded at \S+ s: ", "", last)
+    return (last[:width - 3] + "...") if len(last) > width else (last or "(no message)")
+
+
 def _fmt_s(x: float) -> str:
     return f"{x * 1e3:.1f} ms" if x < 1 else f"{x:.2f} s"
 
@@ -349,7 +360,7 @@ def report_markdown(figures: dict) -> str:
                            ("declared bound accepted, step discarded", b["bounds_step_discarded"])):
             for r in rows[:20]:
                 lines.append(f"- {kind}: {name} {r['var']} = {r['label']} ({r['phase']}), {r['status']} at "
-                             f"{r['refused_at']}: {r['message'][-160:] or '(no message)'}")
+                             f"{r['refused_at']}: {_reason(r['message'])}")
     lines += ["", "## Hostile probes", "",
               "A communication step far beyond the models' time scales and start times away from 0; "
               "each must return (any status) within the timeout.", "",
