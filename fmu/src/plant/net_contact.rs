@@ -24,7 +24,7 @@ use crate::contact::law::{DampingLaw, NormalLaw};
 use crate::contact::shape::TargetShape as ContactShape;
 
 use super::body::BodyState;
-use super::{push_block, SlotMap};
+use super::{elements::push_block, SlotMap};
 
 /// Matrix entries (row, col, value), duplicates summed.
 pub type Triplets = Vec<(usize, usize, f64)>;
