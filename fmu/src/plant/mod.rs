@@ -48,6 +48,7 @@ use nalgebra::{Matrix3, SMatrix, Vector3};
 use crate::ancf::element::{membrane_resultants, strain_energy, BendingTangent, TangentRequest};
 use crate::ancf::material::{NetPlate, PlateMaterial};
 use crate::ancf::mesh::{Mesh, PocketGeometry};
+use crate::ancf::shape::N_GAUSS;
 use crate::capture::params::{ParamError, PlantParams, TargetShape};
 use crate::capture::sequence::Phase;
 use crate::capture::torque_estimate::{contact_torque_body, TorqueEstimator};
@@ -1063,6 +1064,7 @@ impl Plant {
             .fold(0.0f64, |m, t| m.max(t.a).max(t.b));
         let floor = 100.0 * f64::EPSILON * self.params.net.membrane_stiffness() * size * h;
         let mut memory = s0.contact_v0.clone();
+        let damping_start = self.damping_start(s0);
         // Modified Newton across steps: start from the last step's matrix if it was built for
         // this step length, to roundoff (the matrix's origin is part of the state, so a
         // restored plant rebuilds the very same factorisation). The last step of a
@@ -1084,7 +1086,7 @@ impl Plant {
         for iter in 0..self.params.solver.max_newton_iter {
             work.iterations = iter as u64 + 1;
             let clock = std::time::Instant::now();
-            let ev = self.evaluate(s0, h, &u, &mut memory, None);
+            let ev = self.evaluate_from(s0, &damping_start, h, &u, &mut memory, None);
             let inf = inf_norm(&ev.residual);
             let mut defect = Vector3::zeros();
             for &row in &linear_rows {
@@ -1169,7 +1171,7 @@ impl Plant {
                 mixing.clear();
                 let clock = std::time::Instant::now();
                 parts.clear();
-                let ev = self.evaluate(s0, h, &u, &mut memory, Some(parts));
+                let ev = self.evaluate_from(s0, &damping_start, h, &u, &mut memory, Some(parts));
                 if !inf_norm(&ev.residual).is_finite() {
                     return Err(format!("newton: non-finite residual at iteration {iter}"));
                 }
@@ -1356,6 +1358,40 @@ impl Plant {
         memory: &mut [f64],
         jac: Option<&mut MatrixParts>,
     ) -> Evaluation {
+        self.evaluate_from(s0, &self.damping_start(s0), h, u, memory, jac)
+    }
+
+    /// The net's elastic membrane resultants at the step's start `s0`, per element and Gauss
+    /// point (N/m): the start of its stress-rate damping (`MembraneDamping::StressRate`,
+    /// docs/design/net-physics.md §1), whose resultant is their change to the θ-point over
+    /// θ h. It is as smooth in the coordinates as the law; the tangent form's position
+    /// derivative, A11 / slack_band on the slack/taut switch, stalled Newton on the finer
+    /// meshes at every step length.
+    fn damping_start(&self, s0: &PlantState) -> Arc<Vec<[[f64; 3]; N_GAUSS]>> {
+        Arc::new(
+            (0..self.mesh.elements.len())
+                .map(|el| {
+                    membrane_resultants(
+                        &self.mesh.tables[self.mesh.elements[el].table],
+                        &self.mesh.element_references[el],
+                        &self.material,
+                        &self.mesh.element_coords(&s0.x, el),
+                    )
+                })
+                .collect(),
+        )
+    }
+
+    /// [`Plant::evaluate`] with the step's damping start computed once by the caller.
+    fn evaluate_from(
+        &self,
+        s0: &PlantState,
+        damping_start: &Arc<Vec<[[f64; 3]; N_GAUSS]>>,
+        h: f64,
+        u: &[f64],
+        memory: &mut [f64],
+        jac: Option<&mut MatrixParts>,
+    ) -> Evaluation {
         let (element_values, mut jac) = match jac {
             Some(p) => (
                 Some((&mut p.values, &mut p.helper_values)),
@@ -1396,23 +1432,6 @@ impl Plant {
             stiffness: h * th * th,
             damping: th,
         };
-        // The net's membrane damping in its stress-rate form (`MembraneDamping::StressRate`,
-        // docs/design/net-physics.md §1): the resultants' change from the step's start to the
-        // θ-point over θ h, as smooth in the coordinates as the law. The tangent form's position
-        // derivative, A11 / slack_band on the slack/taut switch, stalled Newton on the finer
-        // meshes at every step length.
-        let damping_start = Arc::new(
-            (0..self.mesh.elements.len())
-                .map(|el| {
-                    membrane_resultants(
-                        &self.mesh.tables[self.mesh.elements[el].table],
-                        &self.mesh.element_references[el],
-                        &self.material,
-                        &self.mesh.element_coords(&s0.x, el),
-                    )
-                })
-                .collect(),
-        );
         let net = NetElements {
             mesh: self.mesh.clone(),
             material: self.material.clone(),
@@ -1420,7 +1439,7 @@ impl Plant {
             rho,
             h,
             req,
-            damping_start,
+            damping_start: damping_start.clone(),
             damping_elapsed: th * h,
         };
         let (xt, vt) = (Arc::new(xt), Arc::new(vt));
