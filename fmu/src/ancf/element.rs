@@ -29,6 +29,12 @@
 //! escape scenario, one thread): the 7.5-8.5 s capture window 7,308 iterations and 1,930
 //! factorisations against 7,296 and 1,922 without, the 3-4 s free flight 2.6 s against 2.2 s.
 //! So it stays out.
+//!
+//! That is the tangent form ([`MembraneDamping::Tangent`]), which the generalized-alpha
+//! reference stack uses. The plant takes the membrane damping in its stress-rate form instead
+//! ([`MembraneDamping::StressRate`]): the elastic resultants' change since the step's start over
+//! the time since then, with no tangent rate in its position derivative
+//! (docs/design/net-physics.md §1).
 
 use super::error::AncfError;
 use super::material::PlateMaterial;
