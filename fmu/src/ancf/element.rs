@@ -198,6 +198,17 @@ impl Kinematics {
     }
 }
 
+/// The membrane Green-Lagrange strains `[eps_xx, eps_yy, gamma_xy]` of the position gradients
+/// `rx`, `ry` against the reference metric `[G_xx, G_yy, G_xy]`.
+#[inline(always)]
+fn membrane_strain(rx: &Vector3<f64>, ry: &Vector3<f64>, metric: &[f64; 3]) -> [f64; 3] {
+    [
+        0.5 * (rx.dot(rx) - metric[0]),
+        0.5 * (ry.dot(ry) - metric[1]),
+        rx.dot(ry) - metric[2],
+    ]
+}
+
 /// Membrane strain and curvature at Gauss point `g` of an element in configuration `e`.
 pub fn gauss_point_strains(
     table: &ElementTable,
@@ -207,11 +218,7 @@ pub fn gauss_point_strains(
 ) -> ([f64; 3], [f64; 3]) {
     let m = &reference.metric[g];
     let k = Kinematics::new(&table.gauss[g], e, collapse_floor(m));
-    let eps = [
-        0.5 * (k.rx.dot(&k.rx) - m[0]),
-        0.5 * (k.ry.dot(&k.ry) - m[1]),
-        k.rx.dot(&k.ry) - m[2],
-    ];
+    let eps = membrane_strain(&k.rx, &k.ry, m);
     let kr = k.raw_curvature();
     let k0 = &reference.curvature[g];
     (eps, [kr[0] - k0[0], kr[1] - k0[1], kr[2] - k0[2]])
@@ -246,12 +253,7 @@ pub fn membrane_resultants<M: PlateMaterial>(
     std::array::from_fn(|g| {
         let m = &reference.metric[g];
         let [rx, ry, ..] = gradients(&table.gauss[g], e);
-        let eps = [
-            0.5 * (rx.dot(&rx) - m[0]),
-            0.5 * (ry.dot(&ry) - m[1]),
-            rx.dot(&ry) - m[2],
-        ];
-        material.membrane(&eps).0
+        material.membrane(&membrane_strain(&rx, &ry, m)).0
     })
 }
 
@@ -417,11 +419,7 @@ fn forces_and_energy<M: PlateMaterial + ?Sized>(
         let m0 = &reference.metric[g];
         let k = Kinematics::new(s, e, collapse_floor(m0));
         let k0 = &reference.curvature[g];
-        let eps = [
-            0.5 * (k.rx.dot(&k.rx) - m0[0]),
-            0.5 * (k.ry.dot(&k.ry) - m0[1]),
-            k.rx.dot(&k.ry) - m0[2],
-        ];
+        let eps = membrane_strain(&k.rx, &k.ry, m0);
         let kr = k.raw_curvature();
         let kappa = [kr[0] - k0[0], kr[1] - k0[1], kr[2] - k0[2]];
         let (mut nres, cm) = material.membrane(&eps);
